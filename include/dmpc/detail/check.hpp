@@ -1,0 +1,80 @@
+#pragma once
+/// \file
+/// \brief Argument checks shared by every dmpc builder: each throws std::invalid_argument with a
+/// message that names the argument and the fault ("dmpc: Q: not symmetric (|Q - Q'| = 0.5)").
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+namespace dmpc {
+namespace detail {
+
+/// Throws std::invalid_argument("dmpc: <what>") unless `ok`.
+inline void require(bool ok, const std::string& what) {
+  if (!ok) throw std::invalid_argument("dmpc: " + what);
+}
+
+/// Formats any streamable values into one string.
+template <typename... Args>
+std::string cat(const Args&... args) {
+  std::ostringstream os;
+  (os << ... << args);
+  return os.str();
+}
+
+/// `name` must be rows x cols (a negative expectation is not checked).
+template <typename Derived>
+void check_size(const Eigen::MatrixBase<Derived>& M, Eigen::Index rows, Eigen::Index cols,
+                const std::string& name) {
+  require((rows < 0 || M.rows() == rows) && (cols < 0 || M.cols() == cols),
+          cat(name, ": wrong size: expected ", rows, "x", cols, ", got ", M.rows(), "x", M.cols()));
+}
+
+/// `name` must be square.
+template <typename Derived>
+void check_square(const Eigen::MatrixBase<Derived>& M, const std::string& name) {
+  require(M.rows() == M.cols(), cat(name, ": must be square, got ", M.rows(), "x", M.cols()));
+}
+
+/// Every entry of `name` must be finite (no NaN, no Inf).
+template <typename Derived>
+void check_finite(const Eigen::MatrixBase<Derived>& M, const std::string& name) {
+  for (Eigen::Index j = 0; j < M.cols(); ++j)
+    for (Eigen::Index i = 0; i < M.rows(); ++i)
+      require(std::isfinite(static_cast<double>(M(i, j))),
+              cat(name, ": non-finite entry (", M(i, j), ") at (", i, ",", j, ")"));
+}
+
+/// Entries may be +-Inf (a missing limit) but never NaN.
+template <typename Derived>
+void check_not_nan(const Eigen::MatrixBase<Derived>& M, const std::string& name) {
+  for (Eigen::Index j = 0; j < M.cols(); ++j)
+    for (Eigen::Index i = 0; i < M.rows(); ++i)
+      require(!std::isnan(static_cast<double>(M(i, j))),
+              cat(name, ": NaN entry at (", i, ",", j, ")"));
+}
+
+/// Relative symmetry tolerance used by every check: |M - M'|max <= tol * max(1, |M|max).
+template <typename Scalar>
+Scalar symmetry_tolerance() {
+  return Scalar(100) * Eigen::NumTraits<Scalar>::epsilon();
+}
+
+/// `name` must be square, finite and symmetric to a relative tolerance.
+template <typename Derived>
+void check_symmetric(const Eigen::MatrixBase<Derived>& M, const std::string& name) {
+  using Scalar = typename Derived::Scalar;
+  check_square(M, name);
+  check_finite(M, name);
+  const Scalar scale = std::max(Scalar(1), M.cwiseAbs().maxCoeff());
+  const Scalar asym = (M - M.transpose()).cwiseAbs().maxCoeff();
+  require(asym <= symmetry_tolerance<Scalar>() * scale,
+          cat(name, ": not symmetric (max |", name, " - ", name, "'| = ", asym, ")"));
+}
+
+}  // namespace detail
+}  // namespace dmpc

@@ -1,0 +1,159 @@
+#pragma once
+/// \file
+/// \brief The unconstrained MPC law: U* of eq. (11)/(35) and the gains K_r, K_x of eq. (12)/(36),
+/// with a stability report of the unconstrained closed loop.
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <Eigen/Eigenvalues>
+#include <complex>
+
+#include "dmpc/detail/check.hpp"
+#include "dmpc/model.hpp"
+#include "dmpc/prediction.hpp"
+#include "dmpc/types.hpp"
+#include "dmpc/weights.hpp"
+
+namespace dmpc {
+
+/// Eigen-structure of a closed loop x[k+1] = A_cl x[k] + (reference terms).
+template <typename Scalar, int N = Dynamic>
+struct StabilityReport {
+  Eigen::Matrix<Scalar, N, N> closed_loop;                     ///< Φ − Γ K_x
+  Eigen::Matrix<std::complex<Scalar>, N, 1> eigenvalues;       ///< eig(Φ − Γ K_x)
+  Scalar spectral_radius = Scalar(0);                          ///< max |λ|
+  bool stable() const { return spectral_radius < Scalar(1); }  ///< all |λ| < 1
+};
+
+/// Eigenvalues and spectral radius of a square matrix.
+template <typename Derived>
+StabilityReport<typename Derived::Scalar, Derived::RowsAtCompileTime> stability_report(
+    const Eigen::MatrixBase<Derived>& A_cl) {
+  using Scalar = typename Derived::Scalar;
+  StabilityReport<Scalar, Derived::RowsAtCompileTime> rep;
+  rep.closed_loop = A_cl;
+  Eigen::EigenSolver<MatrixX<Scalar>> es(MatrixX<Scalar>(A_cl), false);
+  rep.eigenvalues = es.eigenvalues();
+  rep.spectral_radius = rep.eigenvalues.cwiseAbs().maxCoeff();
+  return rep;
+}
+
+/// \brief Unconstrained receding-horizon MPC: minimises the cost (10)/(34)
+/// J = ½ (r_p − Y)' Q (r_p − Y) + ½ U' R U with Y = W x + Z U.
+///
+/// At construction: W, Z (eq. (9), control horizon Nu per SPP10), the Hessian
+/// H = R + Z'QZ and its Cholesky factor (once), the gain K_U = H⁻¹Z'Q by triangular solves (never
+/// an explicit inverse), K_r (its first m rows) and K_x = K_r W. Each control step is then two
+/// matrix–vector products and allocates nothing.
+/// \tparam N, M, P state, input and output counts (or Dynamic), as in DiscreteModel.
+template <typename Scalar = double, int N = Dynamic, int M = Dynamic, int P = Dynamic>
+class UnconstrainedMpc {
+ public:
+  using Model = DiscreteModel<Scalar, N, M, P>;
+  using StateVector = typename Model::StateVector;
+  using InputVector = typename Model::InputVector;
+  using Vector = VectorX<Scalar>;
+  using Matrix = MatrixX<Scalar>;
+
+  /// \param Q output weight: p x p (expanded to I_Np ⊗ Q) or (Np p)-square; symmetric ⪰ 0
+  /// \param R input weight: m x m (expanded to I_Nu ⊗ R) or (Nu m)-square; symmetric ≻ 0
+  template <typename DQ, typename DR>
+  UnconstrainedMpc(const Model& model, Index Np, Index Nu, const Eigen::MatrixBase<DQ>& Q,
+                   const Eigen::MatrixBase<DR>& R)
+      : model_(model), pred_(predict_outputs(model, Np, Nu)) {
+    const Index m = model.inputs(), p = model.outputs();
+    Qp_ = output_weight(Q, p, Np);
+    Ru_ = input_weight(R, m, Nu);
+    const Matrix ZtQ = pred_.Z.transpose() * Qp_;
+    H_ = Ru_;
+    H_.noalias() += ZtQ * pred_.Z;  // eq. (11): R + Z'QZ
+    llt_.compute(H_);
+    detail::require(llt_.info() == Eigen::Success,
+                    "UnconstrainedMpc: H = R + Z'QZ: Cholesky factorisation failed");
+    K_U_ = llt_.solve(ZtQ);           // H⁻¹ Z'Q by two triangular solves
+    K_r_ = K_U_.topRows(m);           // eq. (12)
+    K_x_.noalias() = K_r_ * pred_.W;  // eq. (12): K_x = K_r W
+    K_r_target_ = Eigen::Matrix<Scalar, M, P>::Zero(m, p);
+    for (Index i = 0; i < Np; ++i) K_r_target_ += K_r_.middleCols(i * p, p);  // K_r (1 ⊗ I_p)
+    e_.resize(Np * p);
+  }
+
+  /// Nu = Np (eqs. (11)–(12)).
+  template <typename DQ, typename DR>
+  UnconstrainedMpc(const Model& model, Index Np, const Eigen::MatrixBase<DQ>& Q,
+                   const Eigen::MatrixBase<DR>& R)
+      : UnconstrainedMpc(model, Np, Np, Q, R) {}
+
+  const Model& model() const { return model_; }
+  const Prediction<Scalar, N>& prediction() const { return pred_; }
+  Index Np() const { return pred_.Np; }                                   ///< prediction horizon
+  Index Nu() const { return pred_.Nu; }                                   ///< control horizon
+  const Eigen::Matrix<Scalar, Dynamic, N>& W() const { return pred_.W; }  ///< eq. (9)
+  const Matrix& Z() const { return pred_.Z; }                             ///< eq. (9)
+  const Matrix& Q() const { return Qp_; }                                 ///< stacked output weight
+  const Matrix& R() const { return Ru_; }                                 ///< stacked input weight
+  const Matrix& H() const { return H_; }                                  ///< R + Z'QZ
+  const Eigen::LLT<Matrix>& H_factor() const { return llt_; }             ///< Cholesky factor of H
+  const Matrix& K_U() const { return K_U_; }  ///< H⁻¹ Z'Q (U* = K_U (r_p − W x))
+  const Eigen::Matrix<Scalar, M, Dynamic>& K_r() const { return K_r_; }  ///< eq. (12)
+  const Eigen::Matrix<Scalar, M, N>& K_x() const { return K_x_; }        ///< eq. (12)
+  /// K_r (1_Np ⊗ I_p): the reference gain for a constant target r (r_p = 1 ⊗ r).
+  const Eigen::Matrix<Scalar, M, P>& K_r_target() const { return K_r_target_; }
+
+  /// \brief U* of eq. (11)/(35) for state x and reference `r` (p: constant target, or Np·p:
+  /// preview r_p), written into U (size Nu·m). Allocation-free.
+  template <typename DX, typename DRef>
+  void optimal_sequence(const Eigen::MatrixBase<DX>& x, const Eigen::MatrixBase<DRef>& r,
+                        Eigen::Ref<Vector> U) {
+    stack_reference(r);
+    e_.noalias() -= pred_.W * x;  // r_p − W x
+    U.noalias() = K_U_ * e_;
+  }
+
+  /// \brief u[k] = K_r r_p − K_x x[k], eq. (12)/(36); `r` is a constant target (size p) or a
+  /// preview r_p (size Np·p). Allocation-free.
+  template <typename DX, typename DRef>
+  void control(const Eigen::MatrixBase<DX>& x, const Eigen::MatrixBase<DRef>& r,
+               Eigen::Ref<InputVector> u) const {
+    if (r.size() == model_.outputs())
+      u.noalias() = K_r_target_ * r;
+    else
+      u.noalias() = K_r_ * r;
+    u.noalias() -= K_x_ * x;
+  }
+
+  /// u[k] of eq. (12) by value.
+  template <typename DX, typename DRef>
+  InputVector control(const Eigen::MatrixBase<DX>& x, const Eigen::MatrixBase<DRef>& r) const {
+    InputVector u(model_.inputs());
+    control(x, r, Eigen::Ref<InputVector>(u));
+    return u;
+  }
+
+  /// The unconstrained closed loop x[k+1] = (Φ − Γ K_x) x[k] + Γ K_r r_p: eigenvalues and
+  /// spectral radius of Φ − Γ K_x.
+  StabilityReport<Scalar, N> stability() const {
+    return stability_report(model_.Phi() - model_.Gamma() * K_x_);
+  }
+
+ private:
+  template <typename DRef>
+  void stack_reference(const Eigen::MatrixBase<DRef>& r) {
+    const Index p = model_.outputs();
+    if (r.size() == p)
+      for (Index i = 0; i < pred_.Np; ++i) e_.segment(i * p, p) = r;
+    else
+      e_ = r;
+  }
+
+  Model model_;
+  Prediction<Scalar, N> pred_;
+  Matrix Qp_, Ru_, H_, K_U_;
+  Eigen::LLT<Matrix> llt_;
+  Eigen::Matrix<Scalar, M, Dynamic> K_r_;
+  Eigen::Matrix<Scalar, M, N> K_x_;
+  Eigen::Matrix<Scalar, M, P> K_r_target_;
+  Vector e_;
+};
+
+}  // namespace dmpc

@@ -1,0 +1,69 @@
+#pragma once
+/// \file
+/// \brief Weight matrices of the cost (10)/(34): per-step Q (p x p) and R (m x m) expanded to
+/// I_Np ⊗ Q and I_Nu ⊗ R, or full stacked matrices, with the checks Q = Q' ⪰ 0, R = R' ≻ 0.
+
+#include <Eigen/Core>
+#include <Eigen/Eigenvalues>
+#include <string>
+
+#include "dmpc/detail/check.hpp"
+#include "dmpc/types.hpp"
+
+namespace dmpc {
+
+/// Smallest eigenvalue of a symmetric matrix (build-time check helper).
+template <typename Derived>
+typename Derived::Scalar smallest_eigenvalue(const Eigen::MatrixBase<Derived>& S) {
+  using Scalar = typename Derived::Scalar;
+  Eigen::SelfAdjointEigenSolver<MatrixX<Scalar>> es(S, Eigen::EigenvaluesOnly);
+  return es.eigenvalues().minCoeff();
+}
+
+/// \brief Stacks a weight for `count` horizon steps: a block x block matrix becomes
+/// I_count ⊗ W (SPP10's Q_p = I ⊗ Q); a (count·block)-square matrix is taken as it is.
+///
+/// Checks symmetry and finiteness; `positive_definite` selects R's test (≻ 0) instead of Q's
+/// (⪰ 0). Throws std::invalid_argument naming `name` and the fault.
+template <typename Derived>
+MatrixX<typename Derived::Scalar> stack_weight(const Eigen::MatrixBase<Derived>& W, Index block,
+                                               Index count, const std::string& name,
+                                               bool positive_definite) {
+  using Scalar = typename Derived::Scalar;
+  const Index full = block * count;
+  detail::require(
+      (W.rows() == block && W.cols() == block) || (W.rows() == full && W.cols() == full),
+      detail::cat(name, ": wrong size: expected ", block, "x", block, " (per step) or ", full, "x",
+                  full, " (stacked), got ", W.rows(), "x", W.cols()));
+  detail::check_symmetric(W, name);
+  const Scalar lmin = smallest_eigenvalue(W);
+  const Scalar scale = std::max(Scalar(1), W.cwiseAbs().maxCoeff());
+  const Scalar tol = Scalar(W.rows()) * Eigen::NumTraits<Scalar>::epsilon() * scale;
+  if (positive_definite)
+    detail::require(lmin > tol,
+                    detail::cat(name, ": not positive definite (smallest eigenvalue ", lmin, ")"));
+  else
+    detail::require(
+        lmin >= -tol,
+        detail::cat(name, ": not positive semidefinite (smallest eigenvalue ", lmin, ")"));
+  if (W.rows() == full) return W;
+  MatrixX<Scalar> S = MatrixX<Scalar>::Zero(full, full);
+  for (Index i = 0; i < count; ++i) S.block(i * block, i * block, block, block) = W;
+  return S;
+}
+
+/// Q_p = I_Np ⊗ Q (or the stacked Q as given), Q = Q' ⪰ 0 — the output weight of eq. (10).
+template <typename Derived>
+MatrixX<typename Derived::Scalar> output_weight(const Eigen::MatrixBase<Derived>& Q, Index p,
+                                                Index Np) {
+  return stack_weight(Q, p, Np, "Q", false);
+}
+
+/// R_u = I_Nu ⊗ R (or the stacked R as given), R = R' ≻ 0 — the input weight of eq. (10)/(34).
+template <typename Derived>
+MatrixX<typename Derived::Scalar> input_weight(const Eigen::MatrixBase<Derived>& R, Index m,
+                                               Index Nu) {
+  return stack_weight(R, m, Nu, "R", true);
+}
+
+}  // namespace dmpc

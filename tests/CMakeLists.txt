@@ -1,0 +1,55 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# One executable per area: few, large translation units keep the 2-core CI build short.
+function(dmpc_add_gtest name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE dmpc::dmpc GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  dmpc_project_warnings(${name})
+  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST
+                       PROPERTIES ENVIRONMENT "DMPC_SHARED_DIR=${DMPC_SHARED_DIR}")
+endfunction()
+
+# ../shared (benchmark QP sequences) when present beside the checkout; tests skip without it.
+get_filename_component(_shared "${PROJECT_SOURCE_DIR}/../shared" ABSOLUTE)
+set(DMPC_SHARED_DIR "${_shared}" CACHE PATH "Folder holding bench/qp-sequences (optional)")
+
+dmpc_add_gtest(foundation_test foundation_test.cpp)
+dmpc_add_gtest(alloc_test alloc_test.cpp)
+
+# The README's usage snippet, extracted from README.md at configure time and compiled as is.
+file(READ ${PROJECT_SOURCE_DIR}/README.md _readme)
+string(REGEX MATCH "<!-- snippet:begin -->[^`]*```cpp\n(.*)\n```\n<!-- snippet:end -->" _m "${_readme}")
+if(NOT CMAKE_MATCH_1)
+  message(FATAL_ERROR "README.md: usage snippet between snippet markers not found")
+endif()
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/readme_snippet.cpp "${CMAKE_MATCH_1}\n")
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/README.md)
+add_executable(readme_snippet ${CMAKE_CURRENT_BINARY_DIR}/readme_snippet.cpp)
+target_link_libraries(readme_snippet PRIVATE dmpc::dmpc)
+dmpc_project_warnings(readme_snippet)
+add_test(NAME readme.snippet COMMAND readme_snippet)
+
+# Every public header compiles on its own.
+file(GLOB_RECURSE _headers RELATIVE ${PROJECT_SOURCE_DIR}/include CONFIGURE_DEPENDS
+     ${PROJECT_SOURCE_DIR}/include/dmpc/*.hpp)
+add_test(NAME headers.self_contained
+         COMMAND ${CMAKE_COMMAND} -DCXX=${CMAKE_CXX_COMPILER}
+                 -DINCLUDE=${PROJECT_SOURCE_DIR}/include
+                 -DEIGEN=$<TARGET_PROPERTY:Eigen3::Eigen,INTERFACE_INCLUDE_DIRECTORIES>
+                 "-DHEADERS=${_headers}"
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_headers.cmake)
+
+# Consuming dmpc: installed + find_package, and add_subdirectory.
+add_test(NAME package.find_package
+         COMMAND ${CMAKE_COMMAND} -DMODE=install -DDMPC_BUILD=${PROJECT_BINARY_DIR}
+                 -DSOURCE=${CMAKE_CURRENT_SOURCE_DIR}/package
+                 -DWORK=${CMAKE_CURRENT_BINARY_DIR}/package_install
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/package/run.cmake)
+add_test(NAME package.add_subdirectory
+         COMMAND ${CMAKE_COMMAND} -DMODE=subdirectory -DDMPC_SOURCE=${PROJECT_SOURCE_DIR}
+                 -DSOURCE=${CMAKE_CURRENT_SOURCE_DIR}/package
+                 -DWORK=${CMAKE_CURRENT_BINARY_DIR}/package_subdir
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/package/run.cmake)
+set_tests_properties(package.find_package package.add_subdirectory PROPERTIES TIMEOUT 600)

@@ -1,0 +1,20 @@
+# Compiles a one-line translation unit per public header: each must be self-contained.
+set(_tmp ${CMAKE_CURRENT_BINARY_DIR}/header_check)
+file(MAKE_DIRECTORY ${_tmp})
+set(_failed "")
+foreach(h IN LISTS HEADERS)
+  string(MAKE_C_IDENTIFIER "${h}" _id)
+  file(WRITE ${_tmp}/${_id}.cpp "#include <${h}>\n#include <${h}>\nint main() { return 0; }\n")
+  execute_process(COMMAND ${CXX} -std=c++17 -fsyntax-only -Wall -Wextra -Wpedantic -Werror
+                          -I${INCLUDE} -isystem ${EIGEN} ${_tmp}/${_id}.cpp
+                  RESULT_VARIABLE rc ERROR_VARIABLE err)
+  if(rc)
+    list(APPEND _failed ${h})
+    message("${h}: not self-contained:\n${err}")
+  else()
+    message("${h}: ok")
+  endif()
+endforeach()
+if(_failed)
+  message(FATAL_ERROR "headers that do not compile alone: ${_failed}")
+endif()

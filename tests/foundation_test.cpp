@@ -1,0 +1,295 @@
+// Foundation: model checks, c2d, prediction W/Z (with control horizon and auxiliary outputs),
+// the augmented incremental model, weights and the unconstrained MPC law.
+#include <gtest/gtest.h>
+
+#include <dmpc/dmpc.hpp>
+
+#include "test_helpers.hpp"
+
+using dmpc_test::random_matrix;
+using dmpc_test::rel_diff;
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+
+namespace {
+
+/// Brute-force rollout of x[k+1] = Φx + Γu over Np steps with U = [u_0..u_{Nu-1}] and the input
+/// held at u_{Nu-1} after Nu: returns [c x(k+1|k); ...; c x(k+Np|k)].
+VectorXd rollout(const MatrixXd& Phi, const MatrixXd& Gamma, const MatrixXd& c, const VectorXd& x0,
+                 const VectorXd& U, int Np, int Nu) {
+  const Eigen::Index m = Gamma.cols(), q = c.rows();
+  VectorXd Y(Np * q), x = x0;
+  for (int i = 0; i < Np; ++i) {
+    const int j = std::min(i, Nu - 1);
+    x = Phi * x + Gamma * U.segment(j * m, m);
+    Y.segment(i * q, q) = c * x;
+  }
+  return Y;
+}
+
+template <typename F>
+std::string thrown_message(F&& f) {
+  try {
+    f();
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "<no exception>";
+}
+
+}  // namespace
+
+TEST(Prediction, MatchesBruteForceRollout) {
+  struct Case {
+    int n, m, p, Np, Nu;
+  };
+  const Case cases[] = {{1, 1, 1, 1, 1}, {2, 1, 1, 3, 3},  {3, 2, 2, 5, 2}, {4, 2, 3, 10, 1},
+                        {5, 3, 2, 7, 7}, {6, 2, 2, 25, 4}, {2, 2, 1, 4, 3}, {8, 4, 4, 12, 5}};
+  for (const auto& cs : cases) {
+    const MatrixXd Phi = dmpc_test::random_dynamics(cs.n, 0.95);
+    const MatrixXd Gamma = random_matrix(cs.n, cs.m), C = random_matrix(cs.p, cs.n);
+    const MatrixXd cz = random_matrix(2, cs.n);
+    const dmpc::DiscreteModel<double> model(Phi, Gamma, C);
+    const auto out = dmpc::predict_outputs(model, cs.Np, cs.Nu);
+    const auto st = dmpc::predict_states(model, cs.Np, cs.Nu);
+    const auto aux = dmpc::predict_auxiliary(model, cz, cs.Np, cs.Nu);
+    ASSERT_EQ(out.Z.rows(), cs.Np * cs.p);
+    ASSERT_EQ(out.Z.cols(), cs.Nu * cs.m);
+    for (int trial = 0; trial < 5; ++trial) {
+      const VectorXd x = random_matrix(cs.n, 1), U = random_matrix(cs.Nu * cs.m, 1);
+      const MatrixXd I = MatrixXd::Identity(cs.n, cs.n);
+      EXPECT_LT(rel_diff(out.W * x + out.Z * U, rollout(Phi, Gamma, C, x, U, cs.Np, cs.Nu)), 1e-12);
+      EXPECT_LT(rel_diff(st.W * x + st.Z * U, rollout(Phi, Gamma, I, x, U, cs.Np, cs.Nu)), 1e-12);
+      EXPECT_LT(rel_diff(aux.W * x + aux.Z * U, rollout(Phi, Gamma, cz, x, U, cs.Np, cs.Nu)),
+                1e-12);
+    }
+  }
+}
+
+TEST(Prediction, ControlHorizonLastColumnIsSum) {  // SPP10: last block column = Σ CΦ^jΓ
+  const MatrixXd Phi = dmpc_test::random_dynamics(3, 0.9), Gamma = random_matrix(3, 1);
+  const MatrixXd C = random_matrix(1, 3);
+  const dmpc::DiscreteModel<double> model(Phi, Gamma, C);
+  const int Np = 6, Nu = 2;
+  const auto pr = dmpc::predict_outputs(model, Np, Nu);
+  for (int i = 0; i < Np; ++i) {
+    MatrixXd sum = MatrixXd::Zero(1, 1), P = MatrixXd::Identity(3, 3);
+    for (int j = 0; j <= i - (Nu - 1); ++j, P = P * Phi) sum += C * P * Gamma;
+    EXPECT_NEAR(pr.Z(i, Nu - 1), sum(0, 0), 1e-12) << "row " << i;
+  }
+}
+
+TEST(Prediction, Spp3MatricesAsPrinted) {
+  MatrixXd Phi(3, 3), Gamma(3, 1), c(2, 3), cz(1, 3);
+  Phi << 0, 0, 1, 0, 1, 0, -1, -2, -3;
+  Gamma << 1, 0, 1;
+  c << 0, 1, 0, 0, 0, 1;
+  cz << 1, 0, 0;
+  const dmpc::DiscreteModel<double> model(Phi, Gamma, c);
+  const auto pr = dmpc::predict_outputs(model, 3);
+  MatrixXd Z_seed(6, 3);  // SPP3 prints this Z (correct)
+  Z_seed << 0, 0, 0, 1, 0, 0, 0, 0, 0, -4, 1, 0, 0, 0, 0, 11, -4, 1;
+  EXPECT_EQ(pr.Z, Z_seed);
+  // SPP3 prints W = [c; cΦ; cΦ²] and W_z = [c_z; c_zΦ; c_zΦ²]: one power short of eq. (9)
+  // (see docs/errata.md). dmpc's W is [cΦ; cΦ²; cΦ³]; the seed's matrix is its rows shifted.
+  MatrixXd W_seed(6, 3);
+  W_seed << 1, 0, 0, 0, 0, 1, 0, 1, 0, -1, -2, -3, 0, 1, 0, 3, 4, 8;  // as printed (wrong)
+  EXPECT_EQ(pr.W.topRows(4), (MatrixXd(4, 3) << c * Phi, c * Phi * Phi).finished());
+  EXPECT_NE(pr.W, W_seed);
+  const auto az = dmpc::predict_auxiliary(model, cz, 3, 3);
+  MatrixXd Zz_seed(3, 3);  // the printed Z_z (its numbers are right)
+  Zz_seed << 1, 0, 0, 1, 1, 0, -4, 1, 1;
+  EXPECT_EQ(az.Z, Zz_seed);
+  MatrixXd Wz_right(3, 3);
+  Wz_right << cz * Phi, cz * Phi * Phi, cz * Phi * Phi * Phi;
+  EXPECT_EQ(az.W, Wz_right);
+}
+
+TEST(C2d, ScalarClosedForm) {
+  const double a = -0.7, b = 2.0, h = 0.3;
+  const auto d = dmpc::c2d(Eigen::Matrix<double, 1, 1>::Constant(a),
+                           Eigen::Matrix<double, 1, 1>::Constant(b), h);
+  EXPECT_NEAR(d.Phi(0, 0), std::exp(a * h), 1e-15);
+  EXPECT_NEAR(d.Gamma(0, 0), (std::exp(a * h) - 1.0) / a * b, 1e-15);
+}
+
+TEST(C2d, DoubleIntegratorClosedForm) {
+  Eigen::Matrix2d A;
+  A << 0, 1, 0, 0;
+  const Eigen::Vector2d B(0, 1);
+  const double h = 0.25;
+  const auto d = dmpc::c2d(A, B, h);
+  EXPECT_NEAR((d.Phi - (Eigen::Matrix2d() << 1, h, 0, 1).finished()).norm(), 0, 1e-15);
+  EXPECT_NEAR((d.Gamma - Eigen::Vector2d(h * h / 2, h)).norm(), 0, 1e-15);
+}
+
+TEST(C2d, MatchesFineRk4Integration) {
+  for (int trial = 0; trial < 5; ++trial) {
+    const int n = 2 + trial, m = 1 + trial % 3;
+    const MatrixXd A = random_matrix(n, n), B = random_matrix(n, m);
+    const double h = 0.1;
+    const auto d = dmpc::c2d(A, B, h);
+    auto f = [&](const auto& x, const auto& u) -> VectorXd { return A * x + B * u; };
+    for (int i = 0; i < n; ++i) {  // column i of Φ: x(0) = e_i, u = 0
+      const VectorXd xi = dmpc::integrate(f, VectorXd::Unit(n, i), VectorXd::Zero(m), h,
+                                          dmpc::Integration::rk4, 200);
+      EXPECT_LT((xi - d.Phi.col(i)).cwiseAbs().maxCoeff(), 1e-12);
+    }
+    for (int j = 0; j < m; ++j) {  // column j of Γ: x(0) = 0, u = e_j held
+      const VectorXd xj = dmpc::integrate(f, VectorXd::Zero(n), VectorXd::Unit(m, j), h,
+                                          dmpc::Integration::rk4, 200);
+      EXPECT_LT((xj - d.Gamma.col(j)).cwiseAbs().maxCoeff(), 1e-12);
+    }
+  }
+}
+
+TEST(AugmentedModel, RolloutEqualsIncrementsAndOutputs) {
+  const int n = 4, m = 2, p = 2;
+  const MatrixXd Phi = dmpc_test::random_dynamics(n, 1.1), Gamma = random_matrix(n, m);
+  const MatrixXd C = random_matrix(p, n);
+  const dmpc::DiscreteModel<double> model(Phi, Gamma, C);
+  const auto aug = dmpc::augment_incremental(model);
+  ASSERT_EQ(aug.states(), n + p);
+  // Simulate the original plant under u[k] = u[k-1] + du[k]; the augmented state must follow.
+  VectorXd x_prev = random_matrix(n, 1), u = random_matrix(m, 1);
+  VectorXd x = Phi * x_prev + Gamma * u;
+  VectorXd xa = dmpc::augmented_state(model, x, x_prev);
+  for (int k = 0; k < 10; ++k) {
+    const VectorXd du = random_matrix(m, 1);
+    u += du;
+    const VectorXd x_next = Phi * x + Gamma * u;
+    xa = aug.Phi() * xa + aug.Gamma() * du;
+    const VectorXd expect = dmpc::augmented_state(model, x_next, x);
+    EXPECT_LT(rel_diff(xa, expect), 1e-12);
+    EXPECT_LT(rel_diff(aug.C() * xa, C * x_next), 1e-12);
+    x = x_next;
+  }
+}
+
+TEST(Unconstrained, SatisfiesFirstOrderConditionAndGains) {
+  const int n = 4, m = 2, p = 2, Np = 8, Nu = 3;
+  const MatrixXd Phi = dmpc_test::random_dynamics(n, 1.05), Gamma = random_matrix(n, m);
+  const MatrixXd C = random_matrix(p, n);
+  const dmpc::DiscreteModel<double> model(Phi, Gamma, C);
+  const MatrixXd Q = dmpc_test::random_spd(p), R = dmpc_test::random_spd(m);
+  dmpc::UnconstrainedMpc<double> mpc(model, Np, Nu, Q, R);
+  const auto pr = dmpc::predict_outputs(model, Np, Nu);
+  MatrixXd Qp = MatrixXd::Zero(Np * p, Np * p), Ru = MatrixXd::Zero(Nu * m, Nu * m);
+  for (int i = 0; i < Np; ++i) Qp.block(i * p, i * p, p, p) = Q;
+  for (int i = 0; i < Nu; ++i) Ru.block(i * m, i * m, m, m) = R;
+  for (int trial = 0; trial < 5; ++trial) {
+    const VectorXd x = random_matrix(n, 1), rp = random_matrix(Np * p, 1);
+    VectorXd U(Nu * m);
+    mpc.optimal_sequence(x, rp, U);
+    const VectorXd lhs = (Ru + pr.Z.transpose() * Qp * pr.Z) * U;
+    const VectorXd rhs = pr.Z.transpose() * Qp * (rp - pr.W * x);
+    EXPECT_LT(rel_diff(lhs, rhs), 1e-12);   // FONC of eq. (11)
+    const VectorXd u = mpc.control(x, rp);  // eq. (12)
+    EXPECT_LT(rel_diff(u, U.head(m)), 1e-12);
+    EXPECT_LT(rel_diff(mpc.K_x(), mpc.K_r() * pr.W), 1e-14);
+    // A constant target r is the preview r_p = 1 ⊗ r.
+    const VectorXd r = random_matrix(p, 1);
+    EXPECT_LT(rel_diff(mpc.control(x, r), mpc.control(x, r.replicate(Np, 1))), 1e-12);
+  }
+}
+
+TEST(Unconstrained, Pp1GivesMinusSixMinusTwo) {
+  const auto one = Eigen::Matrix<double, 1, 1>::Ones();
+  dmpc::UnconstrainedMpc<double, 1, 1, 1> mpc(dmpc::DiscreteModel<double, 1, 1, 1>(one, one, one),
+                                              2, one, one);
+  Eigen::Vector2d U;
+  mpc.optimal_sequence(Eigen::Matrix<double, 1, 1>::Constant(10),
+                       Eigen::Matrix<double, 1, 1>::Zero(), U);
+  // SPP1: 3u0 + u1 + 2x0 = 0, u0 + 2u1 + x0 = 0 at x0 = 10.
+  EXPECT_NEAR(3 * U(0) + U(1) + 20, 0, 1e-12);
+  EXPECT_NEAR(U(0) + 2 * U(1) + 10, 0, 1e-12);
+  EXPECT_NEAR(U(0), -6, 1e-12);
+  EXPECT_NEAR(U(1), -2, 1e-12);
+}
+
+TEST(Unconstrained, StabilityReportDescribesTheClosedLoop) {
+  const int n = 3, m = 1;
+  const MatrixXd Phi = dmpc_test::random_dynamics(n, 1.2), Gamma = random_matrix(n, m);
+  const MatrixXd C = random_matrix(1, n);
+  dmpc::UnconstrainedMpc<double> mpc(dmpc::DiscreteModel<double>(Phi, Gamma, C), 10,
+                                     MatrixXd::Identity(1, 1), 0.1 * MatrixXd::Identity(1, 1));
+  const auto rep = mpc.stability();
+  VectorXd x = random_matrix(n, 1);
+  const VectorXd r = VectorXd::Zero(1);
+  for (int k = 0; k < 3; ++k) {  // the loop x+ = Φx + Γ u(x) is x+ = A_cl x for r = 0
+    const VectorXd x_next = Phi * x + Gamma * mpc.control(x, r);
+    EXPECT_LT(rel_diff(x_next, rep.closed_loop * x), 1e-12);
+    x = x_next;
+  }
+  // The spectral radius is the growth rate of ||A_cl^k||^(1/k) (Gelfand), computed independently.
+  MatrixXd P = MatrixXd::Identity(n, n);
+  for (int k = 0; k < 400; ++k) P = (P * rep.closed_loop).eval() / rep.spectral_radius;
+  const double growth = std::pow(P.norm(), 1.0 / 400);
+  EXPECT_NEAR(growth, 1.0, 0.05);
+}
+
+TEST(Unconstrained, FixedAndDynamicSizesAgreeAndFloatCompiles) {
+  Eigen::Matrix3d Phi = dmpc_test::random_dynamics(3, 0.9);
+  Eigen::Matrix<double, 3, 2> Gamma = random_matrix(3, 2);
+  Eigen::Matrix<double, 2, 3> C = random_matrix(2, 3);
+  const dmpc::DiscreteModel<double, 3, 2, 2> fixed_model(Phi, Gamma, C);
+  const dmpc::DiscreteModel<double> dyn_model(Phi, Gamma, C);
+  const Eigen::Matrix2d Q = Eigen::Matrix2d::Identity(), R = 0.1 * Eigen::Matrix2d::Identity();
+  dmpc::UnconstrainedMpc<double, 3, 2, 2> fixed(fixed_model, 6, 4, Q, R);
+  dmpc::UnconstrainedMpc<double> dyn(dyn_model, 6, 4, Q, R);
+  const Eigen::Vector3d x(1, -2, 0.5);
+  const Eigen::Vector2d r(0.3, -0.1);
+  EXPECT_EQ(fixed.K_x(), dyn.K_x());
+  EXPECT_EQ(fixed.K_r(), dyn.K_r());
+  EXPECT_EQ(Eigen::Vector2d(fixed.control(x, r)), Eigen::Vector2d(dyn.control(x, r)));
+
+  const dmpc::DiscreteModel<float, 3, 2, 2> fmodel(Phi.cast<float>(), Gamma.cast<float>(),
+                                                   C.cast<float>());
+  dmpc::UnconstrainedMpc<float, 3, 2, 2> fmpc(fmodel, 6, 4, Q.cast<float>(), R.cast<float>());
+  const Eigen::Vector2f uf = fmpc.control(x.cast<float>(), r.cast<float>());
+  EXPECT_LT((uf.cast<double>() - fixed.control(x, r)).cwiseAbs().maxCoeff(), 1e-4);
+  const auto fd = dmpc::c2d(Eigen::Matrix2f::Identity(), Eigen::Vector2f(1, 0), 0.1f);
+  EXPECT_NEAR(fd.Phi(0, 0), std::exp(0.1f), 1e-6f);
+}
+
+TEST(InvalidInput, ThrowsWithPreciseMessages) {
+  const MatrixXd Phi = MatrixXd::Identity(2, 2), Gamma = MatrixXd::Ones(2, 1);
+  const MatrixXd C = MatrixXd::Ones(1, 2), Q = MatrixXd::Identity(1, 1), R = Q;
+  using Model = dmpc::DiscreteModel<double>;
+  auto has = [](const std::string& msg, const std::string& part) {
+    return msg.find(part) != std::string::npos;
+  };
+  EXPECT_TRUE(
+      has(thrown_message([&] { Model(MatrixXd::Ones(2, 3), Gamma, C); }), "Phi: must be square"));
+  EXPECT_TRUE(has(thrown_message([&] { Model(Phi, MatrixXd::Ones(3, 1), C); }),
+                  "Gamma: wrong number of rows"));
+  EXPECT_TRUE(has(thrown_message([&] { Model(Phi, Gamma, MatrixXd::Ones(1, 3)); }),
+                  "C: wrong number of columns"));
+  MatrixXd Phi_nan = Phi;
+  Phi_nan(1, 0) = std::nan("");
+  EXPECT_TRUE(has(thrown_message([&] { Model(Phi_nan, Gamma, C); }), "Phi: non-finite entry"));
+  EXPECT_TRUE(has(thrown_message([&] { dmpc::DiscreteModel<double, 3, 1, 1>(Phi, Gamma, C); }),
+                  "3 states at compile time, got 2"));
+  const Model model(Phi, Gamma, C);
+  using Mpc = dmpc::UnconstrainedMpc<double>;
+  EXPECT_TRUE(
+      has(thrown_message([&] { Mpc(model, 3, 4, Q, R); }), "Nu: control horizon must not exceed"));
+  EXPECT_TRUE(
+      has(thrown_message([&] { Mpc(model, 0, Q, R); }), "Np: prediction horizon must be >= 1"));
+  MatrixXd Qns = MatrixXd::Identity(3, 3);
+  Qns(0, 1) = 0.5;
+  EXPECT_TRUE(has(thrown_message([&] { Mpc(model, 3, Qns, R); }), "Q: not symmetric"));
+  EXPECT_TRUE(
+      has(thrown_message([&] { Mpc(model, 3, MatrixXd::Identity(2, 2), R); }), "Q: wrong size"));
+  EXPECT_TRUE(has(thrown_message([&] { Mpc(model, 3, -Q, R); }), "Q: not positive semidefinite"));
+  EXPECT_TRUE(has(thrown_message([&] { Mpc(model, 3, Q, -R); }), "R: not positive definite"));
+  EXPECT_TRUE(has(thrown_message([&] { Mpc(model, 3, Q, MatrixXd::Zero(1, 1)); }),
+                  "R: not positive definite"));
+  EXPECT_TRUE(has(thrown_message([&] { dmpc::c2d(Phi, Gamma, -0.1); }),
+                  "h: sampling time must be finite and > 0"));
+  EXPECT_TRUE(
+      has(thrown_message([&] { dmpc::predict_auxiliary(model, MatrixXd::Ones(1, 3), 2, 2); }),
+          "output map: wrong number of columns"));
+  // Q ⪰ 0 may be singular; R = I makes H positive definite anyway.
+  EXPECT_NO_THROW(Mpc(model, 3, MatrixXd::Zero(1, 1), R));
+}

@@ -1,0 +1,740 @@
+#pragma once
+/// \file
+/// \brief Exact dense strictly convex QP solver: the dual active-set method of Goldfarb and
+/// Idnani (1983), with warm start from the previous active set.
+///
+///     min 1/2 U'HU + f'U   s.t.   A U <= b,   A_eq U = b_eq        (H symmetric positive definite)
+///
+/// H, A and A_eq are fixed at construction (in MPC they are constant: H = R + Z'QZ of eq. (35),
+/// A the stacked constraint rows of eqs. (16), (21)–(23)); f, b, b_eq change at every solve.
+/// The KKT conditions it meets are eq. (32) (SPP 5).
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "dmpc/detail/check.hpp"
+#include "dmpc/qp/status.hpp"
+
+namespace dmpc {
+
+namespace detail {
+/// Default absolute primal tolerance of the exact solver: 1e-10 in double, 1e-4 in float.
+template <typename Scalar>
+constexpr Scalar default_primal_tolerance() {
+  return sizeof(Scalar) >= 8 ? Scalar(1e-10) : Scalar(1e-4);
+}
+}  // namespace detail
+
+/// \brief Settings of DualActiveSetSolver.
+template <typename Scalar>
+struct DualActiveSetSettings {
+  /// Budget of active-set changes (one constraint added or dropped = one iteration) per solve.
+  int max_iterations = 1000;
+  /// A row counts as satisfied when (A U - b)_i <= primal_tolerance (absolute). The reported
+  /// solution therefore has max(AU - b)+ <= primal_tolerance; equalities hold to rounding.
+  Scalar primal_tolerance = detail::default_primal_tolerance<Scalar>();
+  /// A constraint normal a is treated as linearly dependent on the active normals when the part
+  /// of L^{-1}a orthogonal to them is below dependency_tolerance * |L^{-1}a| (relative).
+  Scalar dependency_tolerance = Scalar(1e4) * Eigen::NumTraits<Scalar>::epsilon();
+  /// Start each solve from the previous solve's active set (recomputing U and the multipliers
+  /// for the new f, b, b_eq, and dropping rows whose multiplier turns negative).
+  bool warm_start = true;
+  /// The factor J is rebuilt from the current active set once this many elementary rotations
+  /// (a reflection on k coordinates counts k) have updated it since the last rebuild or cold
+  /// start; bounds the rounding drift of the updated factorization. 0 = never.
+  long long refresh_rotations = 2000000;
+};
+
+/// \brief Dual active-set QP solver (Goldfarb–Idnani): exact solution of the strictly convex
+/// dense QP in a finite number of active-set changes.
+///
+/// Method. With H = LL' (computed once) the solver keeps J = L^{-T}Q and an upper-triangular R
+/// with L^{-1}N = Q[R; 0], where the columns of N are the q active normals (equalities first,
+/// never dropped). Starting from a dual-feasible point (U minimises the objective with the active
+/// rows held as equalities, every inequality multiplier >= 0), each iteration takes a violated
+/// inactive row p (the most violated by (a_p'U - b_p)/|a_p|, see below) and moves along
+///   z = -J2 J2' a_p (primal),  r = R^{-1} J1' a_p (dual, active multipliers change by -t r),
+/// with the largest step t that keeps the multipliers >= 0 (dropping the row that blocks) or
+/// makes row p active (adding it). Adding updates J by one Householder reflection, dropping
+/// restores R's triangular form with Givens rotations: O(n^2) per change, no refactorization.
+/// Infeasibility is detected when p is linearly dependent on the active rows and no active
+/// multiplier can decrease.
+///
+/// Warm start. H, A, A_eq are constant, so the factorization of the final active set is kept:
+/// the next solve recomputes U and the multipliers on that set for the new data in O(n^2),
+/// drops the rows whose multiplier became negative (the start stays dual feasible, so the
+/// result is the same optimum as a cold solve), and continues from there.
+///
+/// Cost per iteration. The rows of A are stored once per distinct direction (rows that differ
+/// only in sign, like [-Z; Z] of eq. (23), share it; one-nonzero rows are bounds costing O(1)),
+/// with structural trailing zeros skipped (Z is block lower triangular). After one full
+/// evaluation of A U the rows it found violated are tried first (a dot product each); A U is
+/// evaluated in full again only when none of them is violated, and optimality is declared only
+/// after a full evaluation.
+///
+/// Real time: solve() does not allocate; workspaces are sized in the constructor (at most n
+/// active rows). solve() never throws: it returns a QpStatus.
+/// \tparam Scalar float or double
+template <typename Scalar = double>
+class DualActiveSetSolver {
+ public:
+  using Matrix = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+  using Vector = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>;
+  using IndexVector = Eigen::Matrix<int, Eigen::Dynamic, 1>;
+  using Settings = DualActiveSetSettings<Scalar>;
+
+  /// \brief Builds the solver for fixed H (n x n, symmetric positive definite), A (m x n, m >= 0)
+  /// and A_eq (m_eq x n, m_eq >= 0): factors H and the equality rows.
+  /// \throws std::invalid_argument naming H, A, A_eq or settings on a wrong size, a non-finite
+  /// entry, an H that is not symmetric positive definite, or an invalid setting.
+  /// Linearly dependent equality rows do not throw: every solve then reports `infeasible`.
+  template <typename DH, typename DA, typename DE>
+  DualActiveSetSolver(const Eigen::MatrixBase<DH>& H, const Eigen::MatrixBase<DA>& A,
+                      const Eigen::MatrixBase<DE>& A_eq, const Settings& settings = Settings()) {
+    init(H, A, A_eq, settings);
+  }
+
+  /// Builds the solver for a QP without equality constraints (see the main constructor).
+  template <typename DH, typename DA>
+  DualActiveSetSolver(const Eigen::MatrixBase<DH>& H, const Eigen::MatrixBase<DA>& A,
+                      const Settings& settings = Settings()) {
+    init(H, A, Matrix(0, H.cols()), settings);
+  }
+
+  /// \brief Solves the QP for new data f (n), b (m; entries may be +inf: row ignored) and
+  /// b_eq (m_eq). Does not allocate, never throws.
+  /// \return optimal, max_iterations (iterate is dual feasible but not primal feasible),
+  /// infeasible (also for linearly dependent equalities), or invalid_input (wrong size, NaN or
+  /// infinite f / b_eq, NaN or -inf in b; the previous solution and warm start are kept).
+  QpStatus solve(const Eigen::Ref<const Vector>& f, const Eigen::Ref<const Vector>& b,
+                 const Eigen::Ref<const Vector>& b_eq) {
+    iterations_ = 0;
+    if (!valid_input(f, b, b_eq)) return status_ = QpStatus::invalid_input;
+    f_ = f;
+    b_ = b;
+    if (eq_dependent_) return fail_infeasible();
+    if (!settings_.warm_start || !warm_valid_) {
+      cold_reset();
+    } else if (settings_.refresh_rotations > 0 &&
+               rotations_since_refresh_ >= settings_.refresh_rotations) {
+      rebuild_factorization();
+    }
+    const Scalar inf = std::numeric_limits<Scalar>::infinity();
+    bw_ = b_;
+    for (Eigen::Index k = me_; k < q_; ++k) bw_(active_(k)) = inf;
+    // Rows switched off (b = +inf) leave the warm working set.
+    for (Eigen::Index k = q_ - 1; k >= me_; --k)
+      if (b_(active_(k)) == inf) drop(k, false);
+    start_from_working_set(b_eq);
+    bool refined = true;  // U, u_ freshly computed from the working set (no steps since)
+    const Scalar tol = settings_.primal_tolerance;
+    // Rows found violated by the last full evaluation of A U; while one of them is still
+    // violated it is added next (any violated row keeps the method finite), so A U is evaluated
+    // in full only when the candidates are exhausted. Optimality is declared only after a full
+    // evaluation.
+    Eigen::Index ncand = 0;
+    while (true) {
+      Eigen::Index p = -1;
+      Scalar sp = 0;  // violation of row p, tracked along the steps
+      if (ncand > 0) {
+        Scalar best = 0;
+        Eigen::Index kept = 0;
+        for (Eigen::Index c = 0; c < ncand; ++c) {
+          const Eigen::Index i = cand_(c);
+          if (is_active_[static_cast<std::size_t>(i)]) continue;
+          const Scalar v = row_times_U(i) - b_(i);
+          if (!(v > tol)) continue;
+          cand_(kept++) = static_cast<int>(i);
+          const Scalar score = v * inv_norm_(i);
+          if (score > best) {
+            best = score;
+            p = i;
+            sp = v;
+          }
+        }
+        ncand = kept;
+      }
+      if (p < 0) {
+        // Most violated inactive row, by violation / |a_i| (active rows have bw_ = +inf).
+        if (m_ == 0) return finish(QpStatus::optimal);
+        if (k_ > 0) directions_times_U();
+        v_.tail(n_) = U_;
+        gather_violations();
+        score_.array() = (s_.array() > tol).select(s_.array() * inv_norm_.array(), Scalar(0));
+        if (!(score_.maxCoeff(&p) > Scalar(0))) return finish(QpStatus::optimal);
+        sp = s_(p);
+        ncand = 0;
+        const Eigen::Index cap = std::max<Eigen::Index>(1, m_ / 4);
+        for (Eigen::Index i = 0; i < m_; ++i) {
+          if (score_(i) > Scalar(0) && i != p) {
+            if (ncand == cap) {
+              ncand = 0;
+              break;
+            }
+            cand_(ncand++) = static_cast<int>(i);
+          }
+        }
+      }
+      Scalar up = 0;  // multiplier of row p accumulated by partial steps
+      J_times_row(p);
+      while (true) {
+        if (iterations_ >= settings_.max_iterations) return finish(QpStatus::max_iterations);
+        const Eigen::Index nq = n_ - q_;
+        const Scalar d2 = d_.tail(nq).squaredNorm();
+        const Scalar dn = d2 + d_.head(q_).squaredNorm();
+        const Scalar dep = settings_.dependency_tolerance;
+        const bool dependent = !(d2 > dep * dep * dn) || dn == Scalar(0);
+        // r = R^{-1} d1: rate at which the active multipliers decrease.
+        r_.head(q_) = d_.head(q_);
+        solve_R(r_);
+        // Entries of r at rounding level (|r_k| <= dependency_tolerance * |r|inf) cannot block:
+        // they arise when a_p is a combination of active rows and would give absurd steps.
+        Scalar t2 = inf;
+        Eigen::Index l = -1;
+        const Scalar rmin = q_ > 0 ? dep * r_.head(q_).cwiseAbs().maxCoeff() : Scalar(0);
+        for (Eigen::Index k = me_; k < q_; ++k) {
+          if (r_(k) > rmin) {
+            const Scalar ratio = u_(k) / r_(k);
+            if (ratio < t2) {
+              t2 = ratio;
+              l = k;
+            }
+          }
+        }
+        const Scalar t1 = dependent ? inf : sp / d2;
+        if (!(t2 < inf) && !(t1 < inf)) {
+          // Row p cannot be added. Before reporting infeasibility, remove the rounding that
+          // the steps accumulated in U (large steps on ill-conditioned data) and look again.
+          if (refined) return fail_infeasible();
+          start_from_working_set(b_eq);
+          refine_working_set(b_eq);
+          refined = true;
+          ncand = 0;
+          break;
+        }
+        ++iterations_;
+        refined = false;
+        if (dependent || t2 < t1) {
+          // Partial step: the multiplier of row l reaches zero; drop it and retry row p.
+          const Scalar t = t2;
+          if (!dependent) {
+            z_.noalias() = J_.rightCols(nq) * d_.tail(nq);
+            U_.noalias() -= t * z_;
+            sp -= t * d2;
+          }
+          u_.head(q_).noalias() -= t * r_.head(q_);
+          up += t;
+          drop(l, true);
+        } else {
+          // Full step: row p becomes active.
+          const Scalar t = t1;
+          z_.noalias() = J_.rightCols(nq) * d_.tail(nq);
+          U_.noalias() -= t * z_;
+          u_.head(q_).noalias() -= t * r_.head(q_);
+          up += t;
+          add(p, up, true);
+          break;
+        }
+      }
+    }
+  }
+
+  /// Solves a QP without equality constraints (m_eq must be 0, otherwise invalid_input).
+  QpStatus solve(const Eigen::Ref<const Vector>& f, const Eigen::Ref<const Vector>& b) {
+    return solve(f, b, Eigen::Map<const Vector>(static_cast<const Scalar*>(nullptr), 0));
+  }
+
+  /// Primal solution U (n) of the last solve (meaningful when status() is optimal).
+  const Vector& solution() const { return U_; }
+  /// Inequality multipliers mu (m, zero on inactive rows), HU + f + A'mu + A_eq'lambda = 0.
+  const Vector& multipliers() const { return mu_; }
+  /// Equality multipliers lambda (m_eq).
+  const Vector& eq_multipliers() const { return lambda_; }
+  /// Status of the last solve (not_run before the first).
+  QpStatus status() const { return status_; }
+  /// Active-set changes (rows added + rows dropped) in the last solve.
+  int iterations() const { return iterations_; }
+  /// Objective 1/2 U'HU + f'U at the last solution (O(n^2), does not allocate).
+  Scalar objective() const {
+    Scalar v = 0;
+    for (Eigen::Index j = 0; j < n_; ++j) v += U_(j) * (Scalar(0.5) * H_.col(j).dot(U_) + f_(j));
+    return v;
+  }
+  /// Number of active inequality rows at the last solution.
+  int num_active() const { return static_cast<int>(q_ - me_); }
+  /// Indices (into the rows of A) of the active inequality rows, in the order they were added.
+  Eigen::VectorBlock<const IndexVector> active_set() const {
+    return active_.segment(me_, q_ - me_);
+  }
+  /// Forget the stored active set: the next solve starts cold (equalities only).
+  void reset_warm_start() { warm_valid_ = false; }
+  /// Settings in use.
+  const Settings& settings() const { return settings_; }
+  /// Number of variables n, inequality rows m, equality rows m_eq.
+  Eigen::Index num_variables() const { return n_; }
+  Eigen::Index num_inequalities() const { return m_; }
+  Eigen::Index num_equalities() const { return me_; }
+
+ private:
+  template <typename DH, typename DA, typename DE>
+  void init(const Eigen::MatrixBase<DH>& H, const Eigen::MatrixBase<DA>& A,
+            const Eigen::MatrixBase<DE>& A_eq, const Settings& settings) {
+    const std::string who = "DualActiveSetSolver: ";
+    detail::require(H.rows() >= 1, who + "H: must have at least one row");
+    detail::check_symmetric(H, who + "H");
+    n_ = H.rows();
+    if (A.rows() > 0) detail::check_size(A, -1, n_, who + "A");
+    detail::check_finite(A, who + "A");
+    if (A_eq.rows() > 0) detail::check_size(A_eq, -1, n_, who + "A_eq");
+    detail::check_finite(A_eq, who + "A_eq");
+    detail::require(
+        settings.max_iterations >= 1,
+        detail::cat(who, "settings.max_iterations: must be >= 1, got ", settings.max_iterations));
+    detail::require(settings.primal_tolerance > Scalar(0) &&
+                        std::isfinite(static_cast<double>(settings.primal_tolerance)),
+                    detail::cat(who, "settings.primal_tolerance: must be positive and finite, got ",
+                                settings.primal_tolerance));
+    detail::require(
+        settings.dependency_tolerance > Scalar(0) && settings.dependency_tolerance < Scalar(1),
+        detail::cat(who, "settings.dependency_tolerance: must be in (0, 1), got ",
+                    settings.dependency_tolerance));
+    detail::require(settings.refresh_rotations >= 0,
+                    detail::cat(who, "settings.refresh_rotations: must be >= 0, got ",
+                                settings.refresh_rotations));
+    settings_ = settings;
+    m_ = A.rows();
+    me_ = A_eq.rows();
+    H_ = H;
+    Eigen::LLT<Matrix> llt(H_);
+    const Scalar hmax = H_.diagonal().cwiseAbs().maxCoeff();
+    bool pd = llt.info() == Eigen::Success;
+    if (pd) {
+      const Scalar lmin = llt.matrixLLT().diagonal().minCoeff();
+      pd =
+          lmin > Scalar(0) && lmin * lmin > Scalar(n_) * Eigen::NumTraits<Scalar>::epsilon() * hmax;
+    }
+    detail::require(pd, who +
+                            "H: not positive definite (Cholesky factorization failed or H is "
+                            "numerically singular)");
+    compress_rows(A);
+    Aeq_ = A_eq;
+    const Matrix Aeqt = A_eq.transpose();
+    // J = L^{-T}: the Goldfarb–Idnani working basis (J J' = H^{-1}); obtained by a triangular
+    // solve with the identity, never used to solve with H.
+    J_ = Matrix::Identity(n_, n_);
+    llt.matrixU().solveInPlace(J_);
+    R_ = Matrix::Zero(n_, n_);
+    d_.setZero(n_);
+    z_.setZero(n_);
+    r_.setZero(n_);
+    w_.setZero(n_);
+    u_.setZero(n_);
+    U_.setZero(n_);
+    f_.setZero(n_);
+    v_.setZero(k_ + n_);
+    s_.setZero(m_);
+    score_.setZero(m_);
+    cand_.setZero(m_);
+    b_.setZero(m_);
+    bw_.setZero(m_);
+    mu_.setZero(m_);
+    lambda_.setZero(me_);
+    active_.setConstant(n_, -1);
+    saved_.setConstant(n_, -1);
+    is_active_.assign(static_cast<std::size_t>(m_), 0);
+    // Equalities enter the factorization first and stay; they depend only on A_eq and H.
+    q_ = 0;
+    eq_dependent_ = me_ > n_;
+    for (Eigen::Index i = 0; i < me_ && !eq_dependent_; ++i) {
+      d_.noalias() = J_.transpose() * Aeqt.col(i);
+      if (is_dependent()) {
+        eq_dependent_ = true;
+      } else {
+        add_factor(false);
+        active_(q_) = static_cast<int>(i);
+        ++q_;
+      }
+    }
+    Jeq_ = J_;
+    rotations_since_refresh_ = 0;
+    warm_valid_ = false;
+    status_ = QpStatus::not_run;
+    iterations_ = 0;
+  }
+
+  bool valid_input(const Eigen::Ref<const Vector>& f, const Eigen::Ref<const Vector>& b,
+                   const Eigen::Ref<const Vector>& b_eq) const {
+    if (f.size() != n_ || b.size() != m_ || b_eq.size() != me_) return false;
+    for (Eigen::Index i = 0; i < n_; ++i)
+      if (!std::isfinite(f(i))) return false;
+    for (Eigen::Index i = 0; i < m_; ++i)
+      if (std::isnan(b(i)) || b(i) == -std::numeric_limits<Scalar>::infinity()) return false;
+    for (Eigen::Index i = 0; i < me_; ++i)
+      if (!std::isfinite(b_eq(i))) return false;
+    return true;
+  }
+
+  // True when d = J'a has a negligible component outside the span of the active normals.
+  bool is_dependent() const {
+    const Eigen::Index nq = n_ - q_;
+    const Scalar d2 = d_.tail(nq).squaredNorm();
+    const Scalar dn = d2 + d_.head(q_).squaredNorm();
+    const Scalar dep = settings_.dependency_tolerance;
+    return dn == Scalar(0) || !(d2 > dep * dep * dn);
+  }
+
+  // Rotates columns i, k of J (J <- J G); c, s from make_givens.
+  void rotate_J(Eigen::Index i, Eigen::Index k, Scalar c, Scalar s) {
+    Scalar* a = J_.col(i).data();
+    Scalar* e = J_.col(k).data();
+    for (Eigen::Index r = 0; r < n_; ++r) {
+      const Scalar x = a[r], y = e[r];
+      a[r] = c * x + s * y;
+      e[r] = c * y - s * x;
+    }
+    ++rotations_since_refresh_;
+  }
+
+  // Rotation with c x + s y = rho, c y - s x = 0 (y != 0); scaled so that tiny or huge
+  // entries neither underflow nor overflow.
+  static void make_givens(Scalar x, Scalar y, Scalar& c, Scalar& s, Scalar& rho) {
+    const Scalar ax = std::abs(x), ay = std::abs(y);
+    const Scalar big = std::max(ax, ay), small = std::min(ax, ay);
+    const Scalar ratio = small / big;
+    rho = big * std::sqrt(Scalar(1) + ratio * ratio);
+    c = x / rho;
+    s = y / rho;
+  }
+
+  // Appends the new row to the factorization at position q_ (d_ = J'a): a Householder
+  // reflection P on coordinates q_..n-1 maps d2 = d(q_..n-1) to alpha e_1, J2 <- J2 P, and
+  // R(:, q_) = (d1, alpha). When have_z, z_ already holds J2 d2 (the primal step direction), so
+  // J2 v costs O(n). Does not change q_; overwrites z_.
+  void add_factor(bool have_z) {
+    const Eigen::Index nq = n_ - q_;
+    if (nq > 1) {
+      auto v = d_.tail(nq);
+      const Scalar norm = v.norm();
+      const Scalar alpha = v(0) >= Scalar(0) ? -norm : norm;
+      if (!have_z) z_.noalias() = J_.rightCols(nq) * v;
+      z_ -= alpha * J_.col(q_);                            // J2 v with v = d2 - alpha e_1
+      z_ *= Scalar(1) / (norm * (norm + std::abs(v(0))));  // 2 / v'v
+      v(0) -= alpha;
+      J_.rightCols(nq).noalias() -= z_ * v.transpose();
+      v(0) = alpha;
+      v.tail(nq - 1).setZero();
+      rotations_since_refresh_ += nq;
+    }
+    R_.col(q_).head(q_ + 1) = d_.head(q_ + 1);
+  }
+
+  // Adds inequality row p with multiplier up (d_ holds J'a_p; z_ holds J2 d2 when have_z).
+  void add(Eigen::Index p, Scalar up, bool have_z) {
+    add_factor(have_z);
+    active_(q_) = static_cast<int>(p);
+    u_(q_) = up;
+    is_active_[static_cast<std::size_t>(p)] = 1;
+    bw_(p) = std::numeric_limits<Scalar>::infinity();
+    ++q_;
+  }
+
+  // Removes active position k (>= me_) and retriangularizes R; when rotate_d, d_ = J'a is
+  // carried through the same rotations so it stays J'a for the updated J.
+  void drop(Eigen::Index k, bool rotate_d) {
+    is_active_[static_cast<std::size_t>(active_(k))] = 0;
+    bw_(active_(k)) = b_(active_(k));
+    for (Eigen::Index j = k; j + 1 < q_; ++j) {
+      R_.col(j).head(j + 2) = R_.col(j + 1).head(j + 2);
+      active_(j) = active_(j + 1);
+      u_(j) = u_(j + 1);
+    }
+    R_.col(q_ - 1).head(q_).setZero();
+    for (Eigen::Index j = k; j + 1 < q_; ++j) {
+      const Scalar y = R_(j + 1, j);
+      if (y == Scalar(0)) continue;
+      Scalar c, s, rho;
+      make_givens(R_(j, j), y, c, s, rho);
+      R_(j, j) = rho;
+      R_(j + 1, j) = 0;
+      for (Eigen::Index col = j + 1; col + 1 < q_; ++col) {
+        const Scalar x0 = R_(j, col), x1 = R_(j + 1, col);
+        R_(j, col) = c * x0 + s * x1;
+        R_(j + 1, col) = c * x1 - s * x0;
+      }
+      rotate_J(j, j + 1, c, s);
+      if (rotate_d) {
+        const Scalar x0 = d_(j), x1 = d_(j + 1);
+        d_(j) = c * x0 + s * x1;
+        d_(j + 1) = c * x1 - s * x0;
+      }
+    }
+    --q_;
+    active_(q_) = -1;
+  }
+
+  // Stores the rows of A compactly: a row with one nonzero is a bound coef * e_j; other rows
+  // are kept once per direction up to sign (MPC stacks [-G; G], eqs. (21), (23)), so A U costs
+  // one product with the distinct directions.
+  template <typename DA>
+  void compress_rows(const Eigen::MatrixBase<DA>& A) {
+    inv_norm_.resize(m_);
+    coef_.resize(m_);
+    ref_.assign(static_cast<std::size_t>(m_), -1);
+    std::vector<std::pair<Scalar, Eigen::Index>> keys;
+    for (Eigen::Index i = 0; i < m_; ++i) {
+      const Scalar nrm = A.row(i).norm();
+      inv_norm_(i) = nrm > Scalar(0) ? Scalar(1) / nrm : Scalar(1);
+      Eigen::Index nnz = 0, last = 0;
+      Scalar key = 0;
+      for (Eigen::Index j = 0; j < n_; ++j) {
+        if (A(i, j) != Scalar(0)) {
+          ++nnz;
+          last = j;
+        }
+        key += std::abs(A(i, j)) * (Scalar(1) + Scalar(0.6180339887) * Scalar(j));
+      }
+      if (nnz <= 1) {
+        ref_[static_cast<std::size_t>(i)] = -1 - last;
+        coef_(i) = A(i, last);
+      } else {
+        keys.emplace_back(key, i);
+      }
+    }
+    std::sort(keys.begin(), keys.end());
+    std::vector<Eigen::Index> rep_row;  // representative row of each direction
+    std::size_t group = 0;
+    for (std::size_t g = 0; g < keys.size(); ++g) {
+      if (g == 0 || keys[g].first != keys[g - 1].first) group = rep_row.size();
+      const Eigen::Index i = keys[g].second;
+      for (std::size_t dir = group; dir < rep_row.size(); ++dir) {
+        const Eigen::Index r = rep_row[dir];
+        if (A.row(i) == A.row(r)) {
+          ref_[static_cast<std::size_t>(i)] = static_cast<Eigen::Index>(dir);
+          coef_(i) = 1;
+          break;
+        }
+        if (A.row(i) == -A.row(r)) {
+          ref_[static_cast<std::size_t>(i)] = static_cast<Eigen::Index>(dir);
+          coef_(i) = -1;
+          break;
+        }
+      }
+      if (ref_[static_cast<std::size_t>(i)] < 0) {
+        ref_[static_cast<std::size_t>(i)] = static_cast<Eigen::Index>(rep_row.size());
+        coef_(i) = 1;
+        rep_row.push_back(i);
+      }
+    }
+    k_ = static_cast<Eigen::Index>(rep_row.size());
+    // Order the directions by their last nonzero column, so that column j of D = Dt_' is zero
+    // above row start_j: the lower block-triangular Z of eq. (9) costs about half a product.
+    std::vector<Eigen::Index> last(rep_row.size(), 0), order(rep_row.size());
+    for (std::size_t dir = 0; dir < rep_row.size(); ++dir) {
+      for (Eigen::Index j = 0; j < n_; ++j)
+        if (A(rep_row[dir], j) != Scalar(0)) last[dir] = j;
+      order[dir] = static_cast<Eigen::Index>(dir);
+    }
+    std::stable_sort(order.begin(), order.end(),
+                     [&last](Eigen::Index a, Eigen::Index b) { return last[a] < last[b]; });
+    std::vector<Eigen::Index> new_of_old(rep_row.size());
+    for (std::size_t pos = 0; pos < order.size(); ++pos)
+      new_of_old[static_cast<std::size_t>(order[pos])] = static_cast<Eigen::Index>(pos);
+    for (auto& r : ref_)
+      if (r >= 0) r = new_of_old[static_cast<std::size_t>(r)];
+    Dt_.resize(n_, k_);
+    len_.resize(k_);
+    for (Eigen::Index pos = 0; pos < k_; ++pos) {
+      const std::size_t old = static_cast<std::size_t>(order[static_cast<std::size_t>(pos)]);
+      Dt_.col(pos) = A.row(rep_row[old]).transpose();
+      len_(pos) = static_cast<int>(last[old] + 1);
+    }
+    D_ = Dt_.transpose();
+    // Column j of D is zero above row start_(j) (directions are sorted by length).
+    start_.resize(n_);
+    Eigen::Index start = 0;
+    for (Eigen::Index j = 0; j < n_; ++j) {
+      while (start < k_ && len_(start) <= j) ++start;
+      start_(j) = static_cast<int>(start);
+    }
+    idx_.resize(m_);
+    for (Eigen::Index i = 0; i < m_; ++i) {
+      const Eigen::Index r = ref_[static_cast<std::size_t>(i)];
+      idx_(i) = static_cast<int>(r >= 0 ? r : k_ + (-1 - r));
+    }
+  }
+
+  // v_(0..k) = D U, skipping the structural zeros above start_j in each column of D.
+  void directions_times_U() {
+    Scalar* __restrict v = v_.data();
+    for (Eigen::Index i = 0; i < k_; ++i) v[i] = Scalar(0);
+    for (Eigen::Index j = 0; j < n_; ++j) {
+      const Eigen::Index start = start_(j);
+      const Scalar uj = U_(j);
+      const Scalar* __restrict col = D_.col(j).data();
+      for (Eigen::Index i = start; i < k_; ++i) v[i] += uj * col[i];
+    }
+  }
+
+  // s_ = A U - bw_ from v_ = [Dt_'U; U] (a gather; restrict lets the compiler vectorize it).
+  void gather_violations() {
+    const Scalar* __restrict src = v_.data();
+    const int* __restrict idx = idx_.data();
+    const Scalar* __restrict cf = coef_.data();
+    const Scalar* __restrict bw = bw_.data();
+    Scalar* __restrict viol = s_.data();
+    const int m = static_cast<int>(m_);
+    for (int i = 0; i < m; ++i) viol[i] = cf[i] * src[idx[i]] - bw[i];
+  }
+
+  // a_i'U by one (short) dot product.
+  Scalar row_times_U(Eigen::Index i) const {
+    const Eigen::Index r = ref_[static_cast<std::size_t>(i)];
+    if (r < 0) return coef_(i) * U_(-1 - r);
+    const Eigen::Index len = len_(r);
+    return coef_(i) * Dt_.col(r).head(len).dot(U_.head(len));
+  }
+
+  // d_ = J' a_p.
+  void J_times_row(Eigen::Index p) {
+    const Eigen::Index r = ref_[static_cast<std::size_t>(p)];
+    if (r >= 0) {
+      const Eigen::Index len = len_(r);
+      d_.noalias() = J_.topRows(len).transpose() * Dt_.col(r).head(len);
+      if (coef_(p) != Scalar(1)) d_ *= coef_(p);
+    } else {
+      d_ = coef_(p) * J_.row(-1 - r).transpose();
+    }
+  }
+
+  // x(0..q) <- R^{-1} x(0..q), back substitution by columns of R (q = active count).
+  void solve_R(Vector& x) const {
+    for (Eigen::Index j = q_ - 1; j >= 0; --j) {
+      const Scalar xj = x(j) / R_(j, j);
+      x(j) = xj;
+      const Scalar* col = R_.col(j).data();
+      for (Eigen::Index i = 0; i < j; ++i) x(i) -= xj * col[i];
+    }
+  }
+
+  // x(0..q) <- R^{-T} x(0..q), forward substitution with dot products of columns of R.
+  void solve_Rt(Vector& x) const {
+    for (Eigen::Index j = 0; j < q_; ++j) {
+      const Scalar* col = R_.col(j).data();
+      Scalar acc = x(j);
+      for (Eigen::Index i = 0; i < j; ++i) acc -= col[i] * x(i);
+      x(j) = acc / R_(j, j);
+    }
+  }
+
+  // U and the active multipliers u_ for the working set held as equalities:
+  //   R'w = b_W,  U = J1 w - J2 J2' f,  R u = -(w + J1' f).
+  void solve_working_set(const Eigen::Ref<const Vector>& b_eq) {
+    d_.noalias() = J_.transpose() * f_;  // reuse d_ as J'f
+    for (Eigen::Index k = 0; k < q_; ++k) w_(k) = k < me_ ? b_eq(active_(k)) : b_(active_(k));
+    solve_Rt(w_);
+    const Eigen::Index nq = n_ - q_;
+    U_.noalias() = J_.leftCols(q_) * w_.head(q_);
+    U_.noalias() -= J_.rightCols(nq) * d_.tail(nq);
+    u_.head(q_) = -(w_.head(q_) + d_.head(q_));
+    solve_R(u_);
+  }
+
+  // Dual-feasible start: U and multipliers for the working set held as equalities; rows whose
+  // multiplier is negative are dropped (and the solve repeated) until all are >= 0.
+  void start_from_working_set(const Eigen::Ref<const Vector>& b_eq) {
+    solve_working_set(b_eq);
+    bool dropped = q_ > me_;
+    while (dropped) {
+      dropped = false;
+      for (Eigen::Index k = q_ - 1; k >= me_; --k) {
+        if (u_(k) < Scalar(0)) {
+          drop(k, false);
+          ++iterations_;
+          dropped = true;
+        }
+      }
+      if (dropped) solve_working_set(b_eq);
+    }
+  }
+
+  // One step of iterative refinement of (U, u_) on the working set: with rho = N'U - b_W,
+  // U -= J1 R^{-T} rho and u_ += R^{-1} R^{-T} rho (keeps HU + f + N u = 0).
+  void refine_working_set(const Eigen::Ref<const Vector>& b_eq) {
+    for (Eigen::Index k = 0; k < q_; ++k) {
+      const Eigen::Index i = active_(k);
+      w_(k) = k < me_ ? Aeq_.row(i).dot(U_) - b_eq(i) : row_times_U(i) - b_(i);
+    }
+    solve_Rt(w_);
+    U_.noalias() -= J_.leftCols(q_) * w_.head(q_);
+    solve_R(w_);
+    u_.head(q_) += w_.head(q_);
+  }
+
+  // Drops every inequality from the working set; J returns to the equality-only factor.
+  void cold_reset() {
+    for (Eigen::Index k = me_; k < q_; ++k) {
+      is_active_[static_cast<std::size_t>(active_(k))] = 0;
+      active_(k) = -1;
+    }
+    q_ = me_;
+    if (rotations_since_refresh_ > 0) {
+      J_ = Jeq_;
+      rotations_since_refresh_ = 0;
+    }
+  }
+
+  // Refactors the current working set from the equality-only factor (bounds rotation drift).
+  void rebuild_factorization() {
+    const Eigen::Index q_old = q_;
+    for (Eigen::Index k = me_; k < q_old; ++k) saved_(k) = active_(k);
+    cold_reset();  // restores J_ = Jeq_ (rotations_since_refresh_ > 0 here)
+    for (Eigen::Index k = me_; k < q_old; ++k) {
+      const Eigen::Index p = saved_(k);
+      J_times_row(p);
+      if (is_dependent()) continue;
+      add(p, Scalar(0), false);
+    }
+  }
+
+  QpStatus fail_infeasible() {
+    warm_valid_ = false;
+    mu_.setZero();
+    lambda_.setZero();
+    return status_ = QpStatus::infeasible;
+  }
+
+  QpStatus finish(QpStatus st) {
+    if (!U_.allFinite() || !u_.head(q_).allFinite()) return fail_infeasible();
+    mu_.setZero();
+    for (Eigen::Index k = me_; k < q_; ++k) mu_(active_(k)) = u_(k);
+    for (Eigen::Index k = 0; k < me_; ++k) lambda_(active_(k)) = u_(k);
+    warm_valid_ = true;
+    return status_ = st;
+  }
+
+  Settings settings_;
+  Eigen::Index n_ = 0, m_ = 0, me_ = 0, q_ = 0;
+  Matrix H_, Aeq_, Dt_, D_, J_, Jeq_, R_;  // Dt_ columns = D_ rows = distinct directions
+  Vector inv_norm_, coef_, v_, d_, z_, r_, w_, u_, U_, f_, mu_, lambda_;
+  Vector b_, bw_, s_, score_;      // b, b with active rows at +inf, A U - bw, scaled violation
+  IndexVector idx_;                // row i of A U is coef_i * v_(idx_i), v_ = [Dt_'U; U]
+  IndexVector cand_;               // candidate rows (see solve)
+  IndexVector len_;                // direction r is zero beyond its first len_(r) entries
+  IndexVector start_;              // column j of D_ is zero above row start_(j)
+  std::vector<Eigen::Index> ref_;  // row i = coef_i * Dt_.col(ref_i), or coef_i * e_(-ref_i - 1)
+  Eigen::Index k_ = 0;             // number of distinct general directions (columns of Dt_)
+  IndexVector active_, saved_;
+  std::vector<unsigned char> is_active_;
+  bool eq_dependent_ = false, warm_valid_ = false;
+  long long rotations_since_refresh_ = 0;
+  QpStatus status_ = QpStatus::not_run;
+  int iterations_ = 0;
+};
+
+}  // namespace dmpc

@@ -53,3 +53,5 @@ add_test(NAME package.add_subdirectory
                  -DWORK=${CMAKE_CURRENT_BINARY_DIR}/package_subdir
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/package/run.cmake)
 set_tests_properties(package.find_package package.add_subdirectory PROPERTIES TIMEOUT 600)
+dmpc_add_gtest(qp_test qp_test.cpp)
+dmpc_add_gtest(controller_test controller_test.cpp)

@@ -133,3 +133,57 @@ TEST(NoAllocation, UnconstrainedStepFixedSizes) {
   });
   EXPECT_EQ(n, 0);
 }
+
+namespace {
+
+template <typename Ctrl, typename X, typename R>
+long run_steps(Ctrl& mpc, X x, const R& r, int steps) {
+  const auto& model = mpc.model();
+  X next = x;
+  return allocations_in([&] {
+    for (int k = 0; k < steps; ++k) {
+      mpc.step(x, r);
+      next.noalias() = model.Phi() * x;
+      next.noalias() += model.Gamma() * mpc.input();
+      x = next;
+    }
+  });
+}
+
+}  // namespace
+
+TEST(NoAllocation, ConstrainedControllerStepBothSolversDynamicSizes) {
+  const Eigen::MatrixXd Phi = dmpc_test::random_dynamics(6, 1.02);
+  const Eigen::MatrixXd Gamma = dmpc_test::random_matrix(6, 2), C = dmpc_test::random_matrix(2, 6);
+  const dmpc::DiscreteModel<double> model(Phi, Gamma, C);
+  dmpc::ConstraintBuilder<double> cb(model, 20, 8);
+  cb.input_limits(-1.0, 1.0).input_rate_limits(-0.3, 0.3).soft_output_limits(-2.0, 2.0, {1e3, 1.0});
+  const Eigen::MatrixXd Q = Eigen::MatrixXd::Identity(2, 2),
+                        R = 0.1 * Eigen::MatrixXd::Identity(2, 2);
+  dmpc::Controller<double> exact(cb, Q, R);
+  dmpc::Controller<double, dmpc::Dynamic, dmpc::Dynamic, dmpc::Dynamic,
+                   dmpc::LagrangianSolver<double>>
+      seed(cb, Q, R);
+  const Eigen::VectorXd x0 = Eigen::VectorXd::Ones(6), r = Eigen::VectorXd::Constant(2, 1.5);
+  EXPECT_EQ(run_steps(exact, x0, r, 50), 0);
+  EXPECT_EQ(run_steps(seed, x0, r, 50), 0);
+  EXPECT_EQ(exact.status(), dmpc::QpStatus::optimal);
+  const Eigen::VectorXd preview = Eigen::VectorXd::Constant(40, 0.5);
+  EXPECT_EQ(run_steps(exact, x0, preview, 20), 0);
+}
+
+TEST(NoAllocation, ControllerStepFixedSizesAndIncrementModeAndFallback) {
+  Eigen::Matrix2d A;
+  A << -0.1, -3.0, 1.0, 0.0;
+  const auto base = dmpc::c2d(A, Eigen::Vector2d(1, 0), Eigen::RowVector2d(0, 10), 0.1);
+  const auto aug = dmpc::augment_incremental(base);
+  dmpc::ConstraintBuilder<double, 3, 1, 1> cb(aug, 10, 4, dmpc::DecisionVariable::increment);
+  cb.input_limits(-0.3, 0.5).input_rate_limits(-0.05, 0.05).output_limits(-2.0, 2.0);
+  dmpc::Controller<double, 3, 1, 1> mpc(cb, Eigen::Matrix<double, 1, 1>::Identity(),
+                                        Eigen::Matrix<double, 1, 1>::Constant(0.01));
+  const Eigen::Matrix<double, 1, 1> r = Eigen::Matrix<double, 1, 1>::Ones();
+  EXPECT_EQ(run_steps(mpc, Eigen::Vector3d::Zero().eval(), r, 100), 0);
+  const Eigen::Vector3d bad(std::nan(""), 0, 0);
+  EXPECT_EQ(allocations_in([&] { mpc.step(bad, r); }), 0);  // the fallback path too
+  EXPECT_EQ(mpc.status(), dmpc::QpStatus::invalid_input);
+}

@@ -2,9 +2,14 @@
 /// \file
 /// \brief Umbrella header: everything dmpc offers, in the order data flows through a controller.
 
-#include "dmpc/gains.hpp"
+// clang-format off
+#include "dmpc/types.hpp"
 #include "dmpc/model.hpp"
 #include "dmpc/prediction.hpp"
-#include "dmpc/simulation.hpp"
-#include "dmpc/types.hpp"
 #include "dmpc/weights.hpp"
+#include "dmpc/gains.hpp"
+#include "dmpc/constraints.hpp"
+#include "dmpc/qp/qp.hpp"
+#include "dmpc/simulation.hpp"
+#include "dmpc/controller.hpp"
+// clang-format on

@@ -38,6 +38,27 @@ StabilityReport<typename Derived::Scalar, Derived::RowsAtCompileTime> stability_
   return rep;
 }
 
+/// \brief The cost (10)/(34) written as a QP in U: J = ½ U'HU + f'U + const with
+/// H = R + Z'QZ and f = F_x x[k] + F_r r_p, F_x = Z'QW, F_r = −Z'Q (from ∂J/∂U, §1).
+template <typename Scalar, int N = Dynamic>
+struct CondensedCost {
+  MatrixX<Scalar> H;                      ///< R + Z'QZ, (Nu m)-square, eq. (11)
+  Eigen::Matrix<Scalar, Dynamic, N> F_x;  ///< Z'QW, (Nu m) x n
+  MatrixX<Scalar> F_r;                    ///< −Z'Q, (Nu m) x (Np p)
+};
+
+/// H, F_x and F_r of the condensed cost for prediction `pr` and stacked weights Q_p, R_u.
+template <typename Scalar, int N>
+CondensedCost<Scalar, N> condensed_cost(const Prediction<Scalar, N>& pr, const MatrixX<Scalar>& Qp,
+                                        const MatrixX<Scalar>& Ru) {
+  CondensedCost<Scalar, N> c;
+  c.F_r.noalias() = -(pr.Z.transpose() * Qp);
+  c.H = Ru;
+  c.H.noalias() -= c.F_r * pr.Z;  // R + Z'QZ
+  c.F_x.noalias() = -(c.F_r * pr.W);
+  return c;
+}
+
 /// \brief Unconstrained receding-horizon MPC: minimises the cost (10)/(34)
 /// J = ½ (r_p − Y)' Q (r_p − Y) + ½ U' R U with Y = W x + Z U.
 ///

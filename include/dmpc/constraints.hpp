@@ -1,0 +1,413 @@
+#pragma once
+/// \file
+/// \brief Constraint stacking (seed §2, eqs. (13)–(23), SPP3 eq. (29)): any mix of input
+/// magnitude, input rate, output, auxiliary-output / state and general linear limits, collected
+/// into one `A U ≤ b` with A fixed at build time and b = b0 + B_x x[k] + B_u u[k−1], plus
+/// equalities `A_eq U = b_eq0 + B_eq_x x[k]` (Theorem 1's terminal condition) and soft
+/// (slack-relaxed) output constraints.
+
+#include <Eigen/Core>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "dmpc/detail/check.hpp"
+#include "dmpc/model.hpp"
+#include "dmpc/prediction.hpp"
+#include "dmpc/types.hpp"
+
+namespace dmpc {
+
+/// Which steps of the horizon a limit applies to.
+enum class Horizon {
+  all,   ///< every step of the horizon (eqs. (16), (21), (23))
+  first  ///< the first step only (the seed's "first component", eq. (22))
+};
+
+/// What the decision vector U stacks.
+enum class DecisionVariable {
+  input,     ///< U = [u[k]; …; u[k+Nu−1]] (§1–§2)
+  increment  ///< U = [Δu[k]; …; Δu[k+Nu−1]] of the augmented model (Example 4)
+};
+
+/// \brief A limit given as a scalar (every channel and step), a per-channel vector, or a per-step
+/// stack (steps × channels, step-major). ±∞ means "no limit" and adds no row.
+template <typename Scalar>
+class Limit {
+ public:
+  Limit(Scalar value) : v_(VectorX<Scalar>::Constant(1, value)) {}  // NOLINT: implicit by design
+  template <typename D>
+  Limit(const Eigen::MatrixBase<D>& v) : v_(v) {}  // NOLINT: implicit by design
+  /// +∞ (no upper limit) / −∞ (no lower limit).
+  static Limit none_above() { return Limit(std::numeric_limits<Scalar>::infinity()); }
+  static Limit none_below() { return Limit(-std::numeric_limits<Scalar>::infinity()); }
+
+  /// Expands to steps × channels values; throws naming `name` if the size fits none of the forms.
+  VectorX<Scalar> expand(Index channels, Index steps, const std::string& name) const {
+    detail::check_not_nan(v_, name);
+    if (v_.size() == 1) return VectorX<Scalar>::Constant(channels * steps, v_(0));
+    if (v_.size() == channels) return v_.replicate(steps, 1);
+    detail::require(
+        v_.size() == channels * steps,
+        detail::cat(name, ": wrong size: expected 1 (scalar), ", channels, " (per channel) or ",
+                    channels * steps, " (per step), got ", v_.size()));
+    return v_;
+  }
+
+ private:
+  VectorX<Scalar> v_;
+};
+
+/// Weights of a soft constraint's slack ε ≥ 0: cost l1·ε + ½·l2·ε² (exact ℓ1 penalty plus a
+/// quadratic term, as MATLAB's MPC toolbox relaxes output constraints).
+template <typename Scalar>
+struct Soft {
+  Scalar l1 = Scalar(0);  ///< exact-penalty weight (≥ the constraints' multipliers for exactness)
+  Scalar l2 = Scalar(1);  ///< quadratic weight, > 0 (keeps the QP strictly convex)
+};
+
+/// Kind of a stacked row (for reporting active constraints).
+enum class ConstraintKind { input, input_rate, output, auxiliary, linear, slack };
+
+/// Where a row of A U ≤ b comes from.
+struct ConstraintRow {
+  ConstraintKind kind;
+  Index group;    ///< index of the declaration (the builder call) it belongs to
+  Index step;     ///< horizon step (0 = first) or the row of a linear constraint
+  Index channel;  ///< input/output channel
+  bool upper;     ///< upper (≤ max) or lower (≥ min) side
+};
+
+/// \brief The stacked constraints of one controller: A z ≤ b0 + B_x x + B_u u[k−1] and
+/// A_eq z = b_eq0 + B_eq_x x, with z = [U; ε] (ε: one slack per soft declaration).
+template <typename Scalar, int N = Dynamic, int M = Dynamic>
+struct StackedConstraints {
+  MatrixX<Scalar> A;                         ///< rows × (Nu m + slacks)
+  VectorX<Scalar> b0;                        ///< constant part of b
+  Eigen::Matrix<Scalar, Dynamic, N> B_x;     ///< rows × n
+  Eigen::Matrix<Scalar, Dynamic, M> B_u;     ///< rows × m (u[k−1] terms, eqs. (21)–(22))
+  MatrixX<Scalar> A_eq;                      ///< equality rows × (Nu m + slacks)
+  VectorX<Scalar> b_eq0;                     ///< constant part of b_eq
+  Eigen::Matrix<Scalar, Dynamic, N> B_eq_x;  ///< equality rows × n
+  VectorX<Scalar> slack_l1, slack_l2;        ///< per slack: ℓ1 and quadratic weights
+  std::vector<ConstraintRow> rows;           ///< provenance of each inequality row
+  Index decision_size = 0;                   ///< Nu m (without slacks)
+
+  Index slacks() const { return slack_l1.size(); }
+  Index variables() const { return decision_size + slacks(); }
+
+  /// b = b0 + B_x x + B_u u[k−1], into preallocated `b` (allocation-free).
+  template <typename DX, typename DU>
+  void rhs(const Eigen::MatrixBase<DX>& x, const Eigen::MatrixBase<DU>& u_prev,
+           Eigen::Ref<VectorX<Scalar>> b) const {
+    b = b0;
+    b.noalias() += B_x * x;
+    b.noalias() += B_u * u_prev;
+  }
+  /// b_eq = b_eq0 + B_eq_x x, into preallocated `b_eq` (allocation-free).
+  template <typename DX>
+  void eq_rhs(const Eigen::MatrixBase<DX>& x, Eigen::Ref<VectorX<Scalar>> b_eq) const {
+    b_eq = b_eq0;
+    b_eq.noalias() += B_eq_x * x;
+  }
+};
+
+/// \brief Collects constraints of a condensed MPC problem into StackedConstraints.
+///
+/// \code
+/// dmpc::ConstraintBuilder<double> cb(model, Np, Nu);
+/// cb.input_limits(-0.3, 0.5, dmpc::Horizon::first)      // eq. (22)'s magnitude form
+///   .input_rate_limits(-2.0, 1.0, dmpc::Horizon::first)  // eq. (22)
+///   .output_limits(Ymin, Ymax);                          // eq. (23)
+/// auto stacked = cb.build();
+/// \endcode
+template <typename Scalar = double, int N = Dynamic, int M = Dynamic, int P = Dynamic>
+class ConstraintBuilder {
+ public:
+  using Model = DiscreteModel<Scalar, N, M, P>;
+  using L = Limit<Scalar>;
+
+  /// \param decision whether U stacks inputs (§2) or increments Δu (augmented model)
+  ConstraintBuilder(const Model& model, Index Np, Index Nu,
+                    DecisionVariable decision = DecisionVariable::input)
+      : model_(model), Np_(Np), Nu_(Nu), decision_(decision) {
+    detail::check_horizons(Np, Nu);
+  }
+
+  Index Np() const { return Np_; }
+  Index Nu() const { return Nu_; }
+  DecisionVariable decision() const { return decision_; }
+  const Model& model() const { return model_; }
+
+  /// u_min ≤ u ≤ u_max on all Nu steps of U (eq. (16)) or the first (§2.1). With increments,
+  /// u[k+j] = u[k−1] + Σ_{i≤j} Δu[k+i].
+  ConstraintBuilder& input_limits(const L& lo, const L& hi, Horizon steps = Horizon::all) {
+    const Index m = model_.inputs(), ns = count(steps, Nu_);
+    const VectorX<Scalar> l = lo.expand(m, ns, "input_limits: min");
+    const VectorX<Scalar> u = hi.expand(m, ns, "input_limits: max");
+    check_order(l, u, "input_limits");
+    const Index g = groups_++;
+    for (Index j = 0; j < ns; ++j)
+      for (Index c = 0; c < m; ++c) {
+        Row row = new_row(ConstraintKind::input, g, j, c);
+        if (decision_ == DecisionVariable::input) {
+          row.a(j * m + c) = 1;
+        } else {
+          for (Index i = 0; i <= j; ++i) row.a(i * m + c) = 1;
+          row.bu(c) = -1;  // u[k−1] + Σ Δu ≤ max  ⇔  Σ Δu ≤ max − u[k−1]
+        }
+        add_two_sided(row, l(j * m + c), u(j * m + c));
+      }
+    return *this;
+  }
+
+  /// Δu_min ≤ Δu ≤ Δu_max on all steps (eqs. (18)–(21), G and K) or the first (eq. (22)).
+  ConstraintBuilder& input_rate_limits(const L& lo, const L& hi, Horizon steps = Horizon::all) {
+    const Index m = model_.inputs(), ns = count(steps, Nu_);
+    const VectorX<Scalar> l = lo.expand(m, ns, "input_rate_limits: min");
+    const VectorX<Scalar> u = hi.expand(m, ns, "input_rate_limits: max");
+    check_order(l, u, "input_rate_limits");
+    const Index g = groups_++;
+    std::vector<Row> dn, up;
+    for (Index j = 0; j < ns; ++j)
+      for (Index c = 0; c < m; ++c) {
+        Row row = new_row(ConstraintKind::input_rate, g, j, c);
+        row.a(j * m + c) = 1;
+        if (decision_ == DecisionVariable::input) {
+          if (j > 0)
+            row.a((j - 1) * m + c) = -1;  // G of eq. (19)
+          else
+            row.bu(c) = 1;  // K u[k−1] of eq. (21)
+        }
+        two_sided(row, l(j * m + c), u(j * m + c), dn, up);
+      }
+    add_blocks(dn, up);  // [−G; G], eq. (21)
+    return *this;
+  }
+
+  /// Y_min ≤ Y ≤ Y_max on the predicted outputs, eq. (23); optionally soft.
+  ConstraintBuilder& output_limits(const L& lo, const L& hi, Horizon steps = Horizon::all,
+                                   const Soft<Scalar>* soft = nullptr) {
+    return predicted_limits(ConstraintKind::output, model_.C(), lo, hi, steps, soft,
+                            "output_limits");
+  }
+  /// Soft output limits: Y_min − ε ≤ Y ≤ Y_max + ε, ε ≥ 0 with cost l1 ε + ½ l2 ε².
+  ConstraintBuilder& soft_output_limits(const L& lo, const L& hi, const Soft<Scalar>& soft,
+                                        Horizon steps = Horizon::all) {
+    return output_limits(lo, hi, steps, &soft);
+  }
+
+  /// z_min ≤ z ≤ z_max for an auxiliary output z = c_z x (state limits, SPP3 eq. (29)).
+  template <typename DC>
+  ConstraintBuilder& auxiliary_limits(const Eigen::MatrixBase<DC>& c_z, const L& lo, const L& hi,
+                                      Horizon steps = Horizon::all,
+                                      const Soft<Scalar>* soft = nullptr) {
+    return predicted_limits(ConstraintKind::auxiliary, c_z, lo, hi, steps, soft,
+                            "auxiliary_limits");
+  }
+  /// Soft auxiliary-output limits.
+  template <typename DC>
+  ConstraintBuilder& soft_auxiliary_limits(const Eigen::MatrixBase<DC>& c_z, const L& lo,
+                                           const L& hi, const Soft<Scalar>& soft,
+                                           Horizon steps = Horizon::all) {
+    return auxiliary_limits(c_z, lo, hi, steps, &soft);
+  }
+  /// x_min ≤ x ≤ x_max on the predicted states (c_z = I).
+  ConstraintBuilder& state_limits(const L& lo, const L& hi, Horizon steps = Horizon::all,
+                                  const Soft<Scalar>* soft = nullptr) {
+    const MatrixX<Scalar> I = MatrixX<Scalar>::Identity(model_.states(), model_.states());
+    return predicted_limits(ConstraintKind::auxiliary, I, lo, hi, steps, soft, "state_limits");
+  }
+
+  /// General linear constraints lo ≤ G U ≤ hi (e.g. PP3's |u[k] + u[k+1] + u[k+2]| ≤ 10).
+  template <typename DG>
+  ConstraintBuilder& linear(const Eigen::MatrixBase<DG>& G, const L& lo, const L& hi) {
+    detail::check_size(G, -1, Nu_ * model_.inputs(), "linear: G");
+    detail::check_finite(G, "linear: G");
+    const VectorX<Scalar> l = lo.expand(G.rows(), 1, "linear: min");
+    const VectorX<Scalar> u = hi.expand(G.rows(), 1, "linear: max");
+    check_order(l, u, "linear");
+    const Index g = groups_++;
+    for (Index i = 0; i < G.rows(); ++i) {
+      Row row = new_row(ConstraintKind::linear, g, i, 0);
+      row.a = G.row(i).transpose();
+      add_two_sided(row, l(i), u(i));
+    }
+    return *this;
+  }
+
+  /// Equality c x(k+j|k) = value at horizon step `step` (1-based, 1..Np): with c = I and
+  /// step = Np this is Theorem 1's terminal condition x(k+Np|k) = value (0 by default).
+  template <typename DC>
+  ConstraintBuilder& state_equality(const Eigen::MatrixBase<DC>& c, const L& value, Index step) {
+    detail::require(step >= 1 && step <= Np_,
+                    detail::cat("state_equality: step: must be in 1..Np = ", Np_, ", got ", step));
+    const Prediction<Scalar, N> pr = predict_map(model_, c, Np_, Nu_);
+    const Index q = c.rows();
+    const VectorX<Scalar> v = value.expand(q, 1, "state_equality: value");
+    detail::check_finite(v, "state_equality: value");
+    for (Index i = 0; i < q; ++i) {
+      eq_a_.push_back(pr.Z.row((step - 1) * q + i).transpose());
+      eq_b0_.push_back(v(i));
+      eq_bx_.push_back(Scalar(0) - pr.W.row((step - 1) * q + i).transpose().array());
+    }
+    return *this;
+  }
+  /// Theorem 1: x(k+Np|k) = 0 (or `value`).
+  ConstraintBuilder& terminal_state(const L& value = L(Scalar(0))) {
+    const MatrixX<Scalar> I = MatrixX<Scalar>::Identity(model_.states(), model_.states());
+    return state_equality(I, value, Np_);
+  }
+  /// Constant equalities G U = value.
+  template <typename DG>
+  ConstraintBuilder& linear_equality(const Eigen::MatrixBase<DG>& G, const L& value) {
+    detail::check_size(G, -1, Nu_ * model_.inputs(), "linear_equality: G");
+    detail::check_finite(G, "linear_equality: G");
+    const VectorX<Scalar> v = value.expand(G.rows(), 1, "linear_equality: value");
+    detail::check_finite(v, "linear_equality: value");
+    for (Index i = 0; i < G.rows(); ++i) {
+      eq_a_.push_back(G.row(i).transpose());
+      eq_b0_.push_back(v(i));
+      eq_bx_.push_back(VectorX<Scalar>::Zero(model_.states()));
+    }
+    return *this;
+  }
+
+  /// Stacks everything declared so far.
+  StackedConstraints<Scalar, N, M> build() const {
+    const Index nU = Nu_ * model_.inputs(), ns = Index(slack_l1_.size()), nz = nU + ns;
+    const Index n = model_.states(), m = model_.inputs();
+    const Index r = Index(rows_.size()) + ns;
+    StackedConstraints<Scalar, N, M> s;
+    s.decision_size = nU;
+    s.A.setZero(r, nz);
+    s.b0.setZero(r);
+    s.B_x.setZero(r, n);
+    s.B_u.setZero(r, m);
+    for (Index i = 0; i < Index(rows_.size()); ++i) {
+      const Row& row = rows_[std::size_t(i)];
+      s.A.row(i).head(nU) = row.a.transpose();
+      if (row.slack >= 0) s.A(i, nU + row.slack) = -1;  // a'U − ε ≤ b
+      s.b0(i) = row.b0;
+      s.B_x.row(i) = row.bx.transpose();
+      s.B_u.row(i) = row.bu.transpose();
+      s.rows.push_back(row.info);
+    }
+    for (Index k = 0; k < ns; ++k) {  // ε ≥ 0
+      s.A(Index(rows_.size()) + k, nU + k) = -1;
+      s.rows.push_back({ConstraintKind::slack, slack_group_[std::size_t(k)], 0, k, false});
+    }
+    const Index re = Index(eq_a_.size());
+    s.A_eq.setZero(re, nz);
+    s.b_eq0.resize(re);
+    s.B_eq_x.resize(re, n);
+    for (Index i = 0; i < re; ++i) {
+      s.A_eq.row(i).head(nU) = eq_a_[std::size_t(i)].transpose();
+      s.b_eq0(i) = eq_b0_[std::size_t(i)];
+      s.B_eq_x.row(i) = eq_bx_[std::size_t(i)].transpose();
+    }
+    s.slack_l1 = Eigen::Map<const VectorX<Scalar>>(slack_l1_.data(), ns);
+    s.slack_l2 = Eigen::Map<const VectorX<Scalar>>(slack_l2_.data(), ns);
+    return s;
+  }
+
+ private:
+  struct Row {
+    VectorX<Scalar> a, bx, bu;
+    Scalar b0 = 0;
+    Index slack = -1;
+    ConstraintRow info;
+  };
+
+  static Index count(Horizon steps, Index horizon) { return steps == Horizon::all ? horizon : 1; }
+
+  static void check_order(const VectorX<Scalar>& l, const VectorX<Scalar>& u, const char* name) {
+    for (Index i = 0; i < l.size(); ++i)
+      detail::require(!(l(i) > u(i)),
+                      detail::cat(name, ": min > max at entry ", i, " (", l(i), " > ", u(i), ")"));
+  }
+
+  Row new_row(ConstraintKind kind, Index group, Index step, Index channel) const {
+    Row r;
+    r.a = VectorX<Scalar>::Zero(Nu_ * model_.inputs());
+    r.bx = VectorX<Scalar>::Zero(model_.states());
+    r.bu = VectorX<Scalar>::Zero(model_.inputs());
+    r.info = {kind, group, step, channel, true};
+    return r;
+  }
+
+  // Appends a'U ≤ hi (+ terms) to `up` and −a'U ≤ −lo (− terms) to `dn`, lower side first as
+  // the seed's [−I; I] (eq. (15)); an infinite side adds no row.
+  static void two_sided(const Row& row, Scalar lo, Scalar hi, std::vector<Row>& dn,
+                        std::vector<Row>& up) {
+    if (lo > -std::numeric_limits<Scalar>::infinity()) {
+      Row r = row;
+      r.a = Scalar(0) - row.a.array();  // 0 − a, so zeros stay +0 when printed
+      r.bx = Scalar(0) - row.bx.array();
+      r.bu = Scalar(0) - row.bu.array();
+      r.b0 = -lo;
+      r.info.upper = false;
+      dn.push_back(r);
+    }
+    if (hi < std::numeric_limits<Scalar>::infinity()) {
+      Row r = row;
+      r.b0 = hi;
+      r.info.upper = true;
+      up.push_back(r);
+    }
+  }
+  // Interleaved per row: [−a1; a1; −a2; a2; …] (eq. (16)).
+  void add_two_sided(const Row& row, Scalar lo, Scalar hi) { two_sided(row, lo, hi, rows_, rows_); }
+  // Block order [−A; A] (eqs. (21), (23)): lower rows first, then upper rows.
+  void add_blocks(std::vector<Row>& dn, std::vector<Row>& up) {
+    rows_.insert(rows_.end(), dn.begin(), dn.end());
+    rows_.insert(rows_.end(), up.begin(), up.end());
+  }
+
+  template <typename DC>
+  ConstraintBuilder& predicted_limits(ConstraintKind kind, const Eigen::MatrixBase<DC>& c,
+                                      const L& lo, const L& hi, Horizon steps,
+                                      const Soft<Scalar>* soft, const char* name) {
+    const Prediction<Scalar, N> pr = predict_map(model_, c, Np_, Nu_);
+    const Index q = c.rows(), ns = count(steps, Np_);
+    const VectorX<Scalar> l = lo.expand(q, ns, detail::cat(name, ": min"));
+    const VectorX<Scalar> u = hi.expand(q, ns, detail::cat(name, ": max"));
+    check_order(l, u, name);
+    const Index g = groups_++;
+    Index slack = -1;
+    if (soft) {
+      detail::require(
+          std::isfinite(double(soft->l1)) && soft->l1 >= 0 && std::isfinite(double(soft->l2)) &&
+              soft->l2 > 0,
+          detail::cat(name, ": soft weights: need finite l1 >= 0 and l2 > 0 (l2 keeps ",
+                      "the QP strictly convex), got l1 = ", soft->l1, ", l2 = ", soft->l2));
+      slack = Index(slack_l1_.size());
+      slack_l1_.push_back(soft->l1);
+      slack_l2_.push_back(soft->l2);
+      slack_group_.push_back(g);
+    }
+    std::vector<Row> dn, up;
+    for (Index j = 0; j < ns; ++j)
+      for (Index i = 0; i < q; ++i) {
+        Row row = new_row(kind, g, j, i);
+        row.a = pr.Z.row(j * q + i).transpose();  // Y = W x + Z U, eq. (23)
+        row.bx = Scalar(0) - pr.W.row(j * q + i).transpose().array();
+        row.slack = slack;
+        two_sided(row, l(j * q + i), u(j * q + i), dn, up);
+      }
+    add_blocks(dn, up);  // [−Z; Z], eq. (23)
+    return *this;
+  }
+
+  Model model_;
+  Index Np_, Nu_;
+  DecisionVariable decision_;
+  Index groups_ = 0;
+  std::vector<Row> rows_;
+  std::vector<Scalar> slack_l1_, slack_l2_;
+  std::vector<Index> slack_group_;
+  std::vector<VectorX<Scalar>> eq_a_, eq_bx_;
+  std::vector<Scalar> eq_b0_;
+};
+
+}  // namespace dmpc

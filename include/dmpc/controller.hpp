@@ -1,0 +1,217 @@
+#pragma once
+/// \file
+/// \brief The receding-horizon controller (the seed's Algorithm 1): prediction, weights,
+/// constraints and a QP solver meet here. Each step(x[k], r) updates only f and b, solves, and
+/// applies the first block of U.
+
+#include <Eigen/Core>
+#include <cmath>
+#include <type_traits>
+
+#include "dmpc/constraints.hpp"
+#include "dmpc/detail/check.hpp"
+#include "dmpc/gains.hpp"
+#include "dmpc/model.hpp"
+#include "dmpc/prediction.hpp"
+#include "dmpc/qp/qp.hpp"
+#include "dmpc/types.hpp"
+#include "dmpc/weights.hpp"
+
+namespace dmpc {
+
+namespace detail {
+/// Whether a solver's iterate is worth applying when its budget runs out (`max_iterations`):
+/// true for the seed's first-order iteration (a fixed budget is how the seed uses it), false for
+/// the exact active-set solver (its iterate is then not primal feasible: use the fallback).
+template <typename Solver>
+struct usable_at_budget : std::false_type {};
+template <typename Scalar>
+struct usable_at_budget<LagrangianSolver<Scalar>> : std::true_type {};
+}  // namespace detail
+
+/// \brief Constrained receding-horizon MPC on a DiscreteModel.
+///
+/// Solves at each step min ½ (r_p − Y)'Q(r_p − Y) + ½ U'RU + Σ (l1 ε + ½ l2 ε²) subject to the
+/// stacked constraints A [U; ε] ≤ b0 + B_x x + B_u u[k−1], A_eq [U; ε] = b_eq0 + B_eq_x x,
+/// with Y = W x + Z U (eq. (8)). Built once: W, Z, H = R + Z'QZ (with the slack block),
+/// F_x = Z'QW, F_r = −Z'Q, the constraint matrices and the solver (which factors H). A step:
+/// f = F_x x + F_r r_p, b and b_eq by matrix–vector products, one solve — no allocation.
+///
+/// With DecisionVariable::increment (the augmented Δu model of Example 4) U holds Δu and the
+/// controller applies u[k] = u[k−1] + Δu[k]; `input()` is always the input to apply.
+///
+/// If the solver reports `infeasible` or `invalid_input` (non-finite x or r), or the exact
+/// solver runs out of iterations, the controller applies the previous plan shifted by one step
+/// (Δu = 0 beyond it) and reports the status. The seed's iteration at its budget
+/// (`max_iterations`) is applied as the seed does.
+/// \tparam Solver DualActiveSetSolver (exact, default) or LagrangianSolver (the seed's iteration)
+template <typename Scalar = double, int N = Dynamic, int M = Dynamic, int P = Dynamic,
+          typename Solver = DualActiveSetSolver<Scalar>>
+class Controller {
+ public:
+  using Model = DiscreteModel<Scalar, N, M, P>;
+  using Builder = ConstraintBuilder<Scalar, N, M, P>;
+  using StateVector = typename Model::StateVector;
+  using InputVector = typename Model::InputVector;
+  using Vector = VectorX<Scalar>;
+  using Matrix = MatrixX<Scalar>;
+  using SolverSettings = typename Solver::Settings;
+
+  /// \param constraints the model, horizons, decision variable and constraints
+  /// \param Q output weight (p x p or stacked), symmetric ⪰ 0; \param R input weight, ≻ 0
+  template <typename DQ, typename DR>
+  Controller(const Builder& constraints, const Eigen::MatrixBase<DQ>& Q,
+             const Eigen::MatrixBase<DR>& R, const SolverSettings& settings = SolverSettings())
+      : model_(constraints.model()),
+        decision_(constraints.decision()),
+        pred_(predict_outputs(constraints.model(), constraints.Np(), constraints.Nu())),
+        Qp_(output_weight(Q, model_.outputs(), constraints.Np())),
+        Ru_(input_weight(R, model_.inputs(), constraints.Nu())),
+        cost_(condensed_cost(pred_, Qp_, Ru_)),
+        cons_(constraints.build()),
+        solver_(qp_hessian(), cons_.A, cons_.A_eq, settings) {
+    const Index m = model_.inputs(), p = model_.outputs(), Np = pred_.Np;
+    F_r_target_ = Matrix::Zero(cost_.F_r.rows(), p);
+    for (Index i = 0; i < Np; ++i) F_r_target_ += cost_.F_r.middleCols(i * p, p);
+    f_ = Vector::Zero(cons_.variables());
+    f_.tail(cons_.slacks()) = cons_.slack_l1;
+    b_.resize(cons_.A.rows());
+    beq_.resize(cons_.A_eq.rows());
+    U_ = Vector::Zero(cons_.decision_size);
+    plan_ = Vector::Zero(cons_.decision_size);
+    slack_ = Vector::Zero(cons_.slacks());
+    Y_ = Vector::Zero(Np * p);
+    u_ = InputVector::Zero(m);
+    du_ = InputVector::Zero(m);
+    u_prev_ = InputVector::Zero(m);
+    active_ = Eigen::Matrix<int, Dynamic, 1>::Zero(cons_.A.rows());
+  }
+
+  /// \brief One receding-horizon step: solve for x[k] and reference `r` (size p: constant target,
+  /// or Np·p: preview r_p) and return the status. `input()` is then u[k]. Never throws, never
+  /// allocates.
+  template <typename DX, typename DRef>
+  QpStatus step(const Eigen::MatrixBase<DX>& x, const Eigen::MatrixBase<DRef>& r) {
+    const Index m = model_.inputs(), nU = cons_.decision_size;
+    const bool ok_size = x.size() == model_.states() &&
+                         (r.size() == model_.outputs() || r.size() == pred_.Np * model_.outputs());
+    if (!ok_size || !x.allFinite() || !r.allFinite()) return fallback(QpStatus::invalid_input);
+    auto fU = f_.head(nU);
+    fU.noalias() = cost_.F_x * x;  // f = Z'Q W x − Z'Q r_p
+    if (r.size() == model_.outputs())
+      fU.noalias() += F_r_target_ * r;
+    else
+      fU.noalias() += cost_.F_r * r;
+    cons_.rhs(x, u_prev_, b_);
+    cons_.eq_rhs(x, beq_);
+    status_ = solver_.solve(f_, b_, beq_);
+    const bool usable = status_ == QpStatus::optimal || (status_ == QpStatus::max_iterations &&
+                                                         detail::usable_at_budget<Solver>::value);
+    if (!usable || !solver_.solution().allFinite())
+      return fallback(status_ == QpStatus::optimal ? QpStatus::invalid_input : status_);
+    U_ = solver_.solution().head(nU);
+    slack_ = solver_.solution().tail(cons_.slacks());
+    const auto& mu = solver_.multipliers();
+    for (Index i = 0; i < active_.size(); ++i) active_(i) = mu(i) > Scalar(0) ? 1 : 0;
+    Y_.noalias() = pred_.W * x;  // eq. (8), predicted outputs of the applied plan
+    Y_.noalias() += pred_.Z * U_;
+    plan_ = U_;
+    apply_first_block(m);
+    return status_;
+  }
+
+  /// Input to apply at step k (u[k] = u[k−1] + Δu[k] in increment mode).
+  const InputVector& input() const { return u_; }
+  /// Δu[k] = first block of U in increment mode, u[k] − u[k−1] otherwise.
+  const InputVector& increment() const { return du_; }
+  /// The optimal sequence U (or ΔU) of the last step, size Nu·m.
+  const Vector& sequence() const { return U_; }
+  /// Predicted outputs Y = W x + Z U of the last step, eq. (8).
+  const Vector& predicted_outputs() const { return Y_; }
+  /// Slack values ε of the soft constraints (one per soft declaration).
+  const Vector& slacks() const { return slack_; }
+  /// 1 where the inequality row is active (positive multiplier) at the last solution.
+  const Eigen::Matrix<int, Dynamic, 1>& active_constraints() const { return active_; }
+  /// Number of active inequality rows at the last solution.
+  Index num_active() const { return active_.sum(); }
+  /// Status of the last step.
+  QpStatus status() const { return status_; }
+  /// Whether the last step applied the fallback plan instead of a solution.
+  bool used_fallback() const { return fallback_; }
+  /// Solver iterations of the last step.
+  int iterations() const { return solver_.iterations(); }
+  /// The solver (its multipliers, settings and diagnostics).
+  const Solver& solver() const { return solver_; }
+  Solver& solver() { return solver_; }
+
+  /// Sets u[k−1] (the input applied before the first step; zero by default).
+  template <typename DU>
+  void set_previous_input(const Eigen::MatrixBase<DU>& u) {
+    u_prev_ = u;
+    u_ = u;
+  }
+  /// u[k−1] used by the next step's Δu / increment constraints.
+  const InputVector& previous_input() const { return u_prev_; }
+
+  const Model& model() const { return model_; }
+  DecisionVariable decision() const { return decision_; }
+  const Prediction<Scalar, N>& prediction() const { return pred_; }
+  const CondensedCost<Scalar, N>& cost() const { return cost_; }
+  const StackedConstraints<Scalar, N, M>& constraints() const { return cons_; }
+  /// The stacked right-hand side b of the last step (b0 + B_x x + B_u u[k−1]).
+  const Vector& b() const { return b_; }
+  /// The linear term f of the last step's QP.
+  const Vector& f() const { return f_; }
+  /// The QP Hessian: blkdiag(R + Z'QZ, diag(l2)) over [U; ε].
+  Matrix qp_hessian() const {
+    const Index nU = cons_.decision_size, ns = cons_.slacks();
+    Matrix Hz = Matrix::Zero(nU + ns, nU + ns);
+    Hz.topLeftCorner(nU, nU) = cost_.H;
+    Hz.bottomRightCorner(ns, ns) = cons_.slack_l2.asDiagonal();
+    return Hz;
+  }
+
+ private:
+  // The previous plan shifted by one block, its last block repeated (input mode) or zero (Δu).
+  QpStatus fallback(QpStatus why) {
+    const Index m = model_.inputs(), nU = cons_.decision_size;
+    if (nU > m) {
+      for (Index i = 0; i + m < nU; ++i) plan_(i) = plan_(i + m);
+    }
+    if (decision_ == DecisionVariable::increment) plan_.tail(m).setZero();
+    U_ = plan_;
+    active_.setZero();
+    status_ = why;
+    apply_first_block(m);
+    fallback_ = true;
+    return why;
+  }
+
+  void apply_first_block(Index m) {
+    fallback_ = false;
+    if (decision_ == DecisionVariable::increment) {
+      du_ = U_.head(m);
+      u_ = u_prev_ + du_;
+    } else {
+      u_ = U_.head(m);
+      du_ = u_ - u_prev_;
+    }
+    u_prev_ = u_;
+  }
+
+  Model model_;
+  DecisionVariable decision_;
+  Prediction<Scalar, N> pred_;
+  Matrix Qp_, Ru_;
+  CondensedCost<Scalar, N> cost_;
+  StackedConstraints<Scalar, N, M> cons_;
+  Solver solver_;
+  Matrix F_r_target_;
+  Vector f_, b_, beq_, U_, plan_, slack_, Y_;
+  InputVector u_, du_, u_prev_;
+  Eigen::Matrix<int, Dynamic, 1> active_;
+  QpStatus status_ = QpStatus::not_run;
+  bool fallback_ = false;
+};
+
+}  // namespace dmpc

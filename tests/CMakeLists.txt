@@ -55,3 +55,7 @@ add_test(NAME package.add_subdirectory
 set_tests_properties(package.find_package package.add_subdirectory PROPERTIES TIMEOUT 600)
 dmpc_add_gtest(qp_test qp_test.cpp)
 dmpc_add_gtest(controller_test controller_test.cpp)
+dmpc_add_gtest(nonlinear_test nonlinear_test.cpp)
+dmpc_add_gtest(place_observer_test place_observer_test.cpp)
+dmpc_add_gtest(nonlinear_test nonlinear_test.cpp)
+dmpc_add_gtest(place_observer_test place_observer_test.cpp)

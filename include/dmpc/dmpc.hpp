@@ -11,5 +11,9 @@
 #include "dmpc/constraints.hpp"
 #include "dmpc/qp/qp.hpp"
 #include "dmpc/simulation.hpp"
+#include "dmpc/linearisation.hpp"
+#include "dmpc/place.hpp"
+#include "dmpc/observer.hpp"
+#include "dmpc/nlp.hpp"
 #include "dmpc/controller.hpp"
 // clang-format on

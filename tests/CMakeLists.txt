@@ -5,7 +5,7 @@ include(GoogleTest)
 function(dmpc_add_gtest name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE dmpc::dmpc GTest::gtest_main)
-  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/examples)
   dmpc_project_warnings(${name})
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST
                        PROPERTIES ENVIRONMENT "DMPC_SHARED_DIR=${DMPC_SHARED_DIR}")
@@ -16,6 +16,10 @@ get_filename_component(_shared "${PROJECT_SOURCE_DIR}/../shared" ABSOLUTE)
 set(DMPC_SHARED_DIR "${_shared}" CACHE PATH "Folder holding bench/qp-sequences (optional)")
 
 dmpc_add_gtest(foundation_test foundation_test.cpp)
+dmpc_add_gtest(qp_test qp_test.cpp)
+dmpc_add_gtest(controller_test controller_test.cpp)
+dmpc_add_gtest(nonlinear_test nonlinear_test.cpp)
+dmpc_add_gtest(place_observer_test place_observer_test.cpp)
 dmpc_add_gtest(alloc_test alloc_test.cpp)
 
 # The README's usage snippet, extracted from README.md at configure time and compiled as is.
@@ -53,9 +57,3 @@ add_test(NAME package.add_subdirectory
                  -DWORK=${CMAKE_CURRENT_BINARY_DIR}/package_subdir
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/package/run.cmake)
 set_tests_properties(package.find_package package.add_subdirectory PROPERTIES TIMEOUT 600)
-dmpc_add_gtest(qp_test qp_test.cpp)
-dmpc_add_gtest(controller_test controller_test.cpp)
-dmpc_add_gtest(nonlinear_test nonlinear_test.cpp)
-dmpc_add_gtest(place_observer_test place_observer_test.cpp)
-dmpc_add_gtest(nonlinear_test nonlinear_test.cpp)
-dmpc_add_gtest(place_observer_test place_observer_test.cpp)

@@ -27,16 +27,6 @@ VectorXd rollout(const MatrixXd& Phi, const MatrixXd& Gamma, const MatrixXd& c, 
   return Y;
 }
 
-template <typename F>
-std::string thrown_message(F&& f) {
-  try {
-    f();
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  return "<no exception>";
-}
-
 }  // namespace
 
 TEST(Prediction, MatchesBruteForceRollout) {
@@ -259,37 +249,41 @@ TEST(InvalidInput, ThrowsWithPreciseMessages) {
   auto has = [](const std::string& msg, const std::string& part) {
     return msg.find(part) != std::string::npos;
   };
-  EXPECT_TRUE(
-      has(thrown_message([&] { Model(MatrixXd::Ones(2, 3), Gamma, C); }), "Phi: must be square"));
-  EXPECT_TRUE(has(thrown_message([&] { Model(Phi, MatrixXd::Ones(3, 1), C); }),
+  EXPECT_TRUE(has(dmpc_test::thrown_message([&] { Model(MatrixXd::Ones(2, 3), Gamma, C); }),
+                  "Phi: must be square"));
+  EXPECT_TRUE(has(dmpc_test::thrown_message([&] { Model(Phi, MatrixXd::Ones(3, 1), C); }),
                   "Gamma: wrong number of rows"));
-  EXPECT_TRUE(has(thrown_message([&] { Model(Phi, Gamma, MatrixXd::Ones(1, 3)); }),
+  EXPECT_TRUE(has(dmpc_test::thrown_message([&] { Model(Phi, Gamma, MatrixXd::Ones(1, 3)); }),
                   "C: wrong number of columns"));
   MatrixXd Phi_nan = Phi;
   Phi_nan(1, 0) = std::nan("");
-  EXPECT_TRUE(has(thrown_message([&] { Model(Phi_nan, Gamma, C); }), "Phi: non-finite entry"));
-  EXPECT_TRUE(has(thrown_message([&] { dmpc::DiscreteModel<double, 3, 1, 1>(Phi, Gamma, C); }),
-                  "3 states at compile time, got 2"));
+  EXPECT_TRUE(
+      has(dmpc_test::thrown_message([&] { Model(Phi_nan, Gamma, C); }), "Phi: non-finite entry"));
+  EXPECT_TRUE(
+      has(dmpc_test::thrown_message([&] { dmpc::DiscreteModel<double, 3, 1, 1>(Phi, Gamma, C); }),
+          "3 states at compile time, got 2"));
   const Model model(Phi, Gamma, C);
   using Mpc = dmpc::UnconstrainedMpc<double>;
-  EXPECT_TRUE(
-      has(thrown_message([&] { Mpc(model, 3, 4, Q, R); }), "Nu: control horizon must not exceed"));
-  EXPECT_TRUE(
-      has(thrown_message([&] { Mpc(model, 0, Q, R); }), "Np: prediction horizon must be >= 1"));
+  EXPECT_TRUE(has(dmpc_test::thrown_message([&] { Mpc(model, 3, 4, Q, R); }),
+                  "Nu: control horizon must not exceed"));
+  EXPECT_TRUE(has(dmpc_test::thrown_message([&] { Mpc(model, 0, Q, R); }),
+                  "Np: prediction horizon must be >= 1"));
   MatrixXd Qns = MatrixXd::Identity(3, 3);
   Qns(0, 1) = 0.5;
-  EXPECT_TRUE(has(thrown_message([&] { Mpc(model, 3, Qns, R); }), "Q: not symmetric"));
+  EXPECT_TRUE(has(dmpc_test::thrown_message([&] { Mpc(model, 3, Qns, R); }), "Q: not symmetric"));
+  EXPECT_TRUE(has(dmpc_test::thrown_message([&] { Mpc(model, 3, MatrixXd::Identity(2, 2), R); }),
+                  "Q: wrong size"));
+  EXPECT_TRUE(has(dmpc_test::thrown_message([&] { Mpc(model, 3, -Q, R); }),
+                  "Q: not positive semidefinite"));
   EXPECT_TRUE(
-      has(thrown_message([&] { Mpc(model, 3, MatrixXd::Identity(2, 2), R); }), "Q: wrong size"));
-  EXPECT_TRUE(has(thrown_message([&] { Mpc(model, 3, -Q, R); }), "Q: not positive semidefinite"));
-  EXPECT_TRUE(has(thrown_message([&] { Mpc(model, 3, Q, -R); }), "R: not positive definite"));
-  EXPECT_TRUE(has(thrown_message([&] { Mpc(model, 3, Q, MatrixXd::Zero(1, 1)); }),
+      has(dmpc_test::thrown_message([&] { Mpc(model, 3, Q, -R); }), "R: not positive definite"));
+  EXPECT_TRUE(has(dmpc_test::thrown_message([&] { Mpc(model, 3, Q, MatrixXd::Zero(1, 1)); }),
                   "R: not positive definite"));
-  EXPECT_TRUE(has(thrown_message([&] { dmpc::c2d(Phi, Gamma, -0.1); }),
+  EXPECT_TRUE(has(dmpc_test::thrown_message([&] { dmpc::c2d(Phi, Gamma, -0.1); }),
                   "h: sampling time must be finite and > 0"));
-  EXPECT_TRUE(
-      has(thrown_message([&] { dmpc::predict_auxiliary(model, MatrixXd::Ones(1, 3), 2, 2); }),
-          "output map: wrong number of columns"));
+  EXPECT_TRUE(has(dmpc_test::thrown_message(
+                      [&] { dmpc::predict_auxiliary(model, MatrixXd::Ones(1, 3), 2, 2); }),
+                  "output map: wrong number of columns"));
   // Q ⪰ 0 may be singular; R = I makes H positive definite anyway.
   EXPECT_NO_THROW(Mpc(model, 3, MatrixXd::Zero(1, 1), R));
 }

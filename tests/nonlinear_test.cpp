@@ -13,6 +13,7 @@
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "test_helpers.hpp"
+#include "theta_r_robot.hpp"
 
 using dmpc::Integration;
 using dmpc_test::random_matrix;
@@ -20,16 +21,6 @@ using Eigen::MatrixXd;
 using Eigen::VectorXd;
 
 namespace {
-
-template <typename F>
-std::string thrown_message(F&& f) {
-  try {
-    f();
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  return "<no exception>";
-}
 
 /// x' = A x + B u as a generic callable (any scalar type).
 struct LinearRhs {
@@ -63,21 +54,8 @@ MatrixXd rk4_transition(const MatrixXd& M, double h) {
 }
 
 // ------------------------------------------------------------------------------------------------
-// The θ-r robot of Example 4, exactly as the seed's MATLAB loop writes it.
-struct Robot {
-  double m1 = 10, r1 = 1, m2 = 3, g = 10;  // derived in /work/notes/robot_parameters.md
-  template <typename X, typename U>
-  Eigen::Matrix<typename X::Scalar, 4, 1> operator()(const X& x, const U& u) const {
-    using T = typename X::Scalar;
-    using std::cos;
-    using std::sin;
-    const T numf = -2 * m2 * x(1) * x(2) * x(3) - g * cos(x(0)) * (m1 * r1 + m2 * x(2)) + u(0);
-    const T denf = m1 * r1 * r1 + m2 * x(2) * x(2);
-    Eigen::Matrix<T, 4, 1> xdot;
-    xdot << x(1), numf / denf, x(3), x(1) * x(1) * x(2) - g * sin(x(0)) + u(1) / m2;
-    return xdot;
-  }
-};
+// The θ-r robot of Example 4, exactly as the seed's MATLAB loop writes it (the examples' model).
+using Robot = example::ThetaRRobot;
 
 const double kPi = 3.14159265358979323846;
 
@@ -222,23 +200,23 @@ TEST(ContinuousPlant, DynamicSizesMatchFixedSizes) {
 TEST(ContinuousPlant, RejectsBadArgumentsWithNamedMessages) {
   const Robot robot;
   const Eigen::Vector4d x0 = Eigen::Vector4d::Zero();
-  EXPECT_NE(thrown_message([&] {
+  EXPECT_NE(dmpc_test::thrown_message([&] {
               dmpc::ContinuousPlant<double, 4, 2> p(robot, x0, 2, 0.0);
             }).find("ContinuousPlant: h: sample time must be finite and > 0, got 0"),
             std::string::npos);
-  EXPECT_NE(thrown_message([&] {
+  EXPECT_NE(dmpc_test::thrown_message([&] {
               dmpc::ContinuousPlant<double, 4, 2> p(robot, x0, 3, 0.1);
             }).find("ContinuousPlant: nu"),
             std::string::npos);
-  EXPECT_NE(thrown_message([&] {
+  EXPECT_NE(dmpc_test::thrown_message([&] {
               dmpc::ContinuousPlant<double, 4, 2> p(robot, Eigen::Vector4d(0, NAN, 0, 0), 2, 0.1);
             }).find("ContinuousPlant: x0: non-finite entry at 1"),
             std::string::npos);
-  EXPECT_NE(thrown_message([&] {
+  EXPECT_NE(dmpc_test::thrown_message([&] {
               dmpc::ContinuousPlant<double, 4, 2> p(nullptr, x0, 2, 0.1);
             }).find("ContinuousPlant: f: empty callable"),
             std::string::npos);
-  EXPECT_NE(thrown_message([&] {
+  EXPECT_NE(dmpc_test::thrown_message([&] {
               dmpc::simulate(robot, x0, MatrixXd::Zero(2, 3), -1.0);
             }).find("simulate: h"),
             std::string::npos);
@@ -418,11 +396,11 @@ TEST(Linearise, LinearModelGivesBackItsMatrices) {
 
 TEST(Linearise, RejectsModelWithWrongOutputSize) {
   const Smooth f;  // 3 outputs
-  EXPECT_NE(thrown_message([&] {
+  EXPECT_NE(dmpc_test::thrown_message([&] {
               dmpc::linearise(f, VectorXd::Zero(4), VectorXd::Zero(2));
             }).find("linearise: f: must return 4 entries (one per state), got 3"),
             std::string::npos);
-  EXPECT_NE(thrown_message([&] {
+  EXPECT_NE(dmpc_test::thrown_message([&] {
               dmpc::linearise(f, Eigen::Vector3d(0, NAN, 0), Eigen::Vector2d(0, 0));
             }).find("linearise: x_e: non-finite"),
             std::string::npos);
@@ -469,7 +447,7 @@ TEST(Linearise, EquilibriumInputOfConsistentOverdeterminedLinearSystem) {
     return y;
   };
   const std::string msg =
-      thrown_message([&] { dmpc::equilibrium_input(f2, z, VectorXd::Zero(2)); });
+      dmpc_test::thrown_message([&] { dmpc::equilibrium_input(f2, z, VectorXd::Zero(2)); });
   EXPECT_NE(msg.find("dmpc: equilibrium_input: z_e: no input makes f(z_e, u) = 0"),
             std::string::npos)
       << msg;
@@ -589,8 +567,8 @@ TEST(RobotExample4, EquilibriumInputRejectsAStateThatCannotBeAnEquilibrium) {
   // A moving state (θ' = 1) cannot be an equilibrium: row 1 of f is θ' whatever u is.
   const Robot robot;
   const Eigen::Vector4d z(kPi / 4, 1.0, 2, 0);
-  const std::string msg =
-      thrown_message([&] { dmpc::equilibrium_input(robot, z, Eigen::Vector2d::Zero()); });
+  const std::string msg = dmpc_test::thrown_message(
+      [&] { dmpc::equilibrium_input(robot, z, Eigen::Vector2d::Zero()); });
   EXPECT_NE(msg.find("no input makes f(z_e, u) = 0"), std::string::npos) << msg;
   EXPECT_NE(msg.find("||f(z_e, u)||_inf = 1 "), std::string::npos) << msg;
 }
@@ -768,7 +746,7 @@ TEST(FirstOrderLagrangian, ConvergesOnStronglyConvexProblemsWithInequalityAndEqu
   settings.alpha = settings.beta = 50;
   EXPECT_EQ(dmpc::first_order_lagrangian(pp4(false), Eigen::Vector2d(1, 1), settings).status,
             dmpc::LagrangianStatus::non_finite);
-  EXPECT_NE(thrown_message([&] {
+  EXPECT_NE(dmpc_test::thrown_message([&] {
               dmpc::first_order_lagrangian(pp4(false), Eigen::Vector3d(1, 1, 1));
             }).find("first_order_lagrangian: x0: wrong size"),
             std::string::npos);
@@ -888,7 +866,7 @@ TEST(Sqp, UnconstrainedRosenbrockAndAutoDiffDerivativesAgreeWithHandDerivatives)
 TEST(Sqp, RejectsMalformedProblemsAndReportsBadStartWithoutThrowing) {
   dmpc::Nlp<double> bad = pp4(false);
   bad.Dg = nullptr;
-  EXPECT_NE(thrown_message([&] {
+  EXPECT_NE(dmpc_test::thrown_message([&] {
               dmpc::SqpSolver<double> s(bad);
             }).find("dmpc: SqpSolver: nlp.g / nlp.Dg: empty callable but nlp.p = 3"),
             std::string::npos);

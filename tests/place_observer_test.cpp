@@ -13,6 +13,8 @@
 #include <unsupported/Eigen/MatrixFunctions>
 #include <vector>
 
+#include "test_helpers.hpp"
+
 #include "dmpc/observer.hpp"
 #include "dmpc/place.hpp"
 
@@ -75,16 +77,6 @@ VectorXcd random_poles(std::mt19937& g, Eigen::Index n, Eigen::Index pairs) {
   }
   while (k < n) p(k++) = cd(re(g), 0.0);
   return p;
-}
-
-template <typename F>
-std::string thrown_message(F&& f) {
-  try {
-    f();
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  return "<no exception>";
 }
 
 // Seed, Example 4: the printed linearisation of the θ-r robot.
@@ -268,7 +260,7 @@ TEST(Place, UncontrollableModeMustBeRequested) {
   VectorXd bad(3), good(3);
   bad << -1, -2, -4;
   good << -1, 3, -2;
-  const std::string msg = thrown_message([&] { dmpc::place(A, B, bad); });
+  const std::string msg = dmpc_test::thrown_message([&] { dmpc::place(A, B, bad); });
   EXPECT_NE(msg.find("dmpc: place: poles: uncontrollable mode 3"), std::string::npos) << msg;
   const MatrixXd K = dmpc::place(A, B, good);
   EXPECT_LE(pole_error(eigenvalues(A - B * K), good.cast<cd>()), 1e-9);
@@ -279,8 +271,9 @@ TEST(Place, UncontrollableModeMustBeRequested) {
   eig_a << -1, -2, 3;
   const MatrixXd K0 = dmpc::place(A, Z, eig_a);
   EXPECT_EQ(K0.norm(), 0.0);
-  EXPECT_NE(thrown_message([&] { dmpc::place(A, Z, good * 2.0); }).find("uncontrollable mode"),
-            std::string::npos);
+  EXPECT_NE(
+      dmpc_test::thrown_message([&] { dmpc::place(A, Z, good * 2.0); }).find("uncontrollable mode"),
+      std::string::npos);
 
   // an uncontrollable complex pair
   MatrixXd A2 = MatrixXd::Zero(4, 4), B2 = MatrixXd::Zero(4, 1);
@@ -292,8 +285,9 @@ TEST(Place, UncontrollableModeMustBeRequested) {
   const MatrixXd K2 = dmpc::place(A2, B2, p2);
   EXPECT_LE(pole_error(eigenvalues(A2 - B2 * K2), p2), 1e-9);
   p2 << cd(-1, 3), cd(-1, -3), -5, -6;
-  EXPECT_NE(thrown_message([&] { dmpc::place(A2, B2, p2); }).find("uncontrollable mode -1+2i"),
-            std::string::npos);
+  EXPECT_NE(
+      dmpc_test::thrown_message([&] { dmpc::place(A2, B2, p2); }).find("uncontrollable mode -1+2i"),
+      std::string::npos);
 }
 
 TEST(Place, ArgumentErrorsNameArgumentAndFault) {
@@ -305,38 +299,38 @@ TEST(Place, ArgumentErrorsNameArgumentAndFault) {
     return msg.find(part) != std::string::npos;
   };
   std::string msg;
-  msg = thrown_message([&] { dmpc::place(randn(g, 3, 2), B, p); });
+  msg = dmpc_test::thrown_message([&] { dmpc::place(randn(g, 3, 2), B, p); });
   EXPECT_TRUE(has(msg, "dmpc: place: A: must be square")) << msg;
-  msg = thrown_message([&] { dmpc::place(A, randn(g, 2, 1), p); });
+  msg = dmpc_test::thrown_message([&] { dmpc::place(A, randn(g, 2, 1), p); });
   EXPECT_TRUE(has(msg, "dmpc: place: B: wrong number of rows")) << msg;
-  msg = thrown_message([&] { dmpc::place(A, B, p.head(2)); });
+  msg = dmpc_test::thrown_message([&] { dmpc::place(A, B, p.head(2)); });
   EXPECT_TRUE(has(msg, "dmpc: place: poles: wrong size: expected 3")) << msg;
-  msg = thrown_message([&] { dmpc::place(A, B, MatrixXd::Ones(3, 3)); });
+  msg = dmpc_test::thrown_message([&] { dmpc::place(A, B, MatrixXd::Ones(3, 3)); });
   EXPECT_TRUE(has(msg, "dmpc: place: poles: must be a vector")) << msg;
   MatrixXd An = A;
   An(1, 2) = std::nan("");
-  msg = thrown_message([&] { dmpc::place(An, B, p); });
+  msg = dmpc_test::thrown_message([&] { dmpc::place(An, B, p); });
   EXPECT_TRUE(has(msg, "dmpc: place: A: non-finite entry")) << msg;
   MatrixXd Bn = B;
   Bn(0, 0) = INFINITY;
-  msg = thrown_message([&] { dmpc::place(A, Bn, p); });
+  msg = dmpc_test::thrown_message([&] { dmpc::place(A, Bn, p); });
   EXPECT_TRUE(has(msg, "dmpc: place: B: non-finite entry")) << msg;
   VectorXcd pn = p;
   pn(2) = cd(std::nan(""), 0);
-  msg = thrown_message([&] { dmpc::place(A, B, pn); });
+  msg = dmpc_test::thrown_message([&] { dmpc::place(A, B, pn); });
   EXPECT_TRUE(has(msg, "dmpc: place: poles: non-finite entry")) << msg;
   // complex poles not in conjugate pairs
   VectorXcd pc(3);
   pc << cd(-1, 1), cd(-1, -2), -2;
-  msg = thrown_message([&] { dmpc::place(A, B, pc); });
+  msg = dmpc_test::thrown_message([&] { dmpc::place(A, B, pc); });
   EXPECT_TRUE(has(msg, "dmpc: place: poles: complex pole -1+1i at index 0 has no complex-")) << msg;
   pc << cd(-1, 1), cd(-1, 1), -2;
-  msg = thrown_message([&] { dmpc::place(A, B, pc); });
+  msg = dmpc_test::thrown_message([&] { dmpc::place(A, B, pc); });
   EXPECT_TRUE(has(msg, "no complex-conjugate partner")) << msg;
   // multiplicity above rank(B)
   VectorXd pr(3);
   pr << -1, -1, -2;
-  msg = thrown_message([&] { dmpc::place(A, B, pr); });
+  msg = dmpc_test::thrown_message([&] { dmpc::place(A, B, pr); });
   EXPECT_TRUE(has(msg, "dmpc: place: poles: pole -1 is requested 2 times")) << msg;
   EXPECT_TRUE(has(msg, "more than rank(B) = 1")) << msg;
   // rank-deficient B (two parallel columns): allowed, multiplicity limited by rank(B) = 1
@@ -348,12 +342,12 @@ TEST(Place, ArgumentErrorsNameArgumentAndFault) {
   // minimum-norm: K lies in the row space of B (K = B^+ B K)
   const MatrixXd proj = Bd.completeOrthogonalDecomposition().pseudoInverse() * Bd;
   EXPECT_LE((proj * res.K - res.K).norm(), 1e-10 * res.K.norm());
-  msg = thrown_message([&] { dmpc::place(A, Bd, pr); });
+  msg = dmpc_test::thrown_message([&] { dmpc::place(A, Bd, pr); });
   EXPECT_TRUE(has(msg, "more than rank(B) = 1")) << msg;
   // options
   dmpc::PlaceOptions bad_opt;
   bad_opt.max_sweeps = 0;
-  msg = thrown_message([&] { dmpc::place(A, B, p, bad_opt); });
+  msg = dmpc_test::thrown_message([&] { dmpc::place(A, B, p, bad_opt); });
   EXPECT_TRUE(has(msg, "dmpc: place: options.max_sweeps")) << msg;
 }
 
@@ -412,17 +406,17 @@ TEST(ObserverGain, UnobservableModeAndSizeErrors) {
   EXPECT_FALSE(dmpc::is_observable(A, C));
   VectorXd p(3);
   p << -4, -5, -6;
-  std::string msg = thrown_message([&] { dmpc::observer_gain(A, C, p); });
+  std::string msg = dmpc_test::thrown_message([&] { dmpc::observer_gain(A, C, p); });
   EXPECT_NE(msg.find("dmpc: observer_gain: poles: unobservable mode -0.5 of (A, C)"),
             std::string::npos)
       << msg;
   p << -4, -5, -0.5;
   const MatrixXd L = dmpc::observer_gain(A, C, p);
   EXPECT_LE(pole_error(eigenvalues(A - L * C), p.cast<cd>()), 1e-9);
-  msg = thrown_message([&] { dmpc::observer_gain(A, MatrixXd::Ones(1, 2), p); });
+  msg = dmpc_test::thrown_message([&] { dmpc::observer_gain(A, MatrixXd::Ones(1, 2), p); });
   EXPECT_NE(msg.find("dmpc: observer_gain: C: wrong number of columns"), std::string::npos) << msg;
   p << -4, -4, -0.5;
-  msg = thrown_message([&] { dmpc::observer_gain(A, C, p); });
+  msg = dmpc_test::thrown_message([&] { dmpc::observer_gain(A, C, p); });
   EXPECT_NE(msg.find("more than rank(C) = 1"), std::string::npos) << msg;
 }
 
@@ -567,17 +561,21 @@ TEST(Observers, BadInputsLeaveEstimateUnchangedAndBuildErrorsThrow) {
     return msg.find(part) != std::string::npos;
   };
   std::string msg;
-  msg = thrown_message([&] { dmpc::LuenbergerObserver<double> o(A, B, C, L.transpose(), 0.05); });
+  msg = dmpc_test::thrown_message(
+      [&] { dmpc::LuenbergerObserver<double> o(A, B, C, L.transpose(), 0.05); });
   EXPECT_TRUE(has(msg, "dmpc: LuenbergerObserver: L: wrong size")) << msg;
-  msg = thrown_message([&] { dmpc::LuenbergerObserver<double> o(A, B, C, L, 0.0); });
+  msg = dmpc_test::thrown_message([&] { dmpc::LuenbergerObserver<double> o(A, B, C, L, 0.0); });
   EXPECT_TRUE(has(msg, "dmpc: LuenbergerObserver: h: must be finite and > 0")) << msg;
-  msg = thrown_message([&] { dmpc::LuenbergerObserver<double, 3, 2, 2> o(A, B, C, L, 0.05); });
+  msg = dmpc_test::thrown_message(
+      [&] { dmpc::LuenbergerObserver<double, 3, 2, 2> o(A, B, C, L, 0.05); });
   EXPECT_TRUE(has(msg, "dmpc: LuenbergerObserver: A: 4 states but the observer type has 3")) << msg;
-  msg = thrown_message([&] { dmpc::DiscreteLuenbergerObserver<double> o(A, B.topRows(3), C, L); });
+  msg = dmpc_test::thrown_message(
+      [&] { dmpc::DiscreteLuenbergerObserver<double> o(A, B.topRows(3), C, L); });
   EXPECT_TRUE(has(msg, "dmpc: DiscreteLuenbergerObserver: Gamma: wrong size")) << msg;
-  msg = thrown_message([&] { obs.set_offsets(Eigen::Vector3d::Zero(), Eigen::Vector2d::Zero()); });
+  msg = dmpc_test::thrown_message(
+      [&] { obs.set_offsets(Eigen::Vector3d::Zero(), Eigen::Vector2d::Zero()); });
   EXPECT_TRUE(has(msg, "dmpc: LuenbergerObserver: u_e: wrong size")) << msg;
-  msg = thrown_message(
+  msg = dmpc_test::thrown_message(
       [&] { dmpc::LuenbergerObserver<double> o(A, B, C, L, 0.05, dmpc::Integration::rk4, 0); });
   EXPECT_TRUE(has(msg, "substeps")) << msg;
 }

@@ -3,6 +3,8 @@
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
 #include <random>
+#include <stdexcept>
+#include <string>
 
 namespace dmpc_test {
 
@@ -40,6 +42,17 @@ inline Eigen::MatrixXd random_spd(Eigen::Index n, double lo = 0.1, double hi = 1
 /// Max-abs difference relative to max(1, |b|max).
 inline double rel_diff(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
   return (a - b).cwiseAbs().maxCoeff() / std::max(1.0, b.cwiseAbs().maxCoeff());
+}
+
+/// The message of the std::invalid_argument that `f` throws, or "<no exception>".
+template <typename F>
+std::string thrown_message(F&& f) {
+  try {
+    f();
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "<no exception>";
 }
 
 }  // namespace dmpc_test

@@ -29,3 +29,6 @@ add_custom_target(run_examples
   DEPENDS ${DMPC_EXAMPLES}
   WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
   VERBATIM)
+
+# `figures`: renders the seed's figures from the CSVs with gnuplot (examples/plots/).
+add_subdirectory(plots)

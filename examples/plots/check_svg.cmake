@@ -1,0 +1,56 @@
+# cmake -DGNUPLOT=<gnuplot> -DSCRIPTS=<dir of .gp> -DCSV=<CSV dir> -DOUT=<scratch dir>
+#       -DFIGURES=<name,name,...> -P check_svg.cmake
+# Renders every listed figure from CSV into a fresh OUT and checks that OUT/<name>.svg exists,
+# is non-empty, starts with `<?xml` or `<svg`, ends with `</svg>` and draws something; gnuplot
+# must exit with 0 and print nothing (a warning such as "Skipping data file with no valid
+# points" fails the check).
+foreach(var GNUPLOT SCRIPTS CSV OUT FIGURES)
+  if(NOT DEFINED ${var} OR "${${var}}" STREQUAL "")
+    message(FATAL_ERROR "check_svg.cmake: -D${var}=... is required")
+  endif()
+endforeach()
+if(NOT IS_DIRECTORY "${CSV}")
+  message(FATAL_ERROR "check_svg.cmake: CSV folder ${CSV} does not exist; run the example "
+                      "tests first (ctest -R '^example\\.')")
+endif()
+
+string(REPLACE "," ";" FIGURES "${FIGURES}")
+file(REMOVE_RECURSE "${OUT}")
+file(MAKE_DIRECTORY "${OUT}")
+
+set(failures 0)
+foreach(fig IN LISTS FIGURES)
+  set(svg "${OUT}/${fig}.svg")
+  execute_process(COMMAND "${GNUPLOT}" -e "csv='${CSV}'" -e "out='${OUT}'" "${SCRIPTS}/${fig}.gp"
+                  RESULT_VARIABLE rc OUTPUT_VARIABLE stdout ERROR_VARIABLE stderr)
+  set(fault "")
+  if(NOT rc EQUAL 0)
+    set(fault "gnuplot exited with ${rc}")
+  elseif(NOT "${stdout}${stderr}" STREQUAL "")
+    set(fault "gnuplot printed output")
+  elseif(NOT EXISTS "${svg}")
+    set(fault "not written")
+  else()
+    file(SIZE "${svg}" size)
+    file(READ "${svg}" text)
+    string(STRIP "${text}" text)
+    if(size EQUAL 0)
+      set(fault "empty")
+    elseif(NOT text MATCHES "^(<\\?xml|<svg)")
+      set(fault "does not start with <?xml or <svg")
+    elseif(NOT text MATCHES "</svg>$")
+      set(fault "does not end with </svg> (truncated?)")
+    elseif(NOT text MATCHES "<path")
+      set(fault "draws nothing (no <path>)")
+    endif()
+  endif()
+  if(fault STREQUAL "")
+    message(STATUS "ok    ${svg} (${size} bytes)")
+  else()
+    message(STATUS "FAIL  ${svg}: ${fault}\n${stdout}${stderr}")
+    math(EXPR failures "${failures} + 1")
+  endif()
+endforeach()
+if(failures GREATER 0)
+  message(FATAL_ERROR "${failures} figure(s) failed")
+endif()

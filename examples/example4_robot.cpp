@@ -170,11 +170,11 @@ int main(int argc, char** argv) {
   seed_design.g = 9.81;
   const Vec2 u_e_printed(113.1371, 21.2132);
   const auto seed_lin = dmpc::linearise(seed_design, z_e, u_e_printed);
-  example::print("u_e (plant, equilibrium_input; seed: [113.1371; 21.2132])", u_e);
-  example::print("A of the plant (g = 10) at (z_e, u_e)", lin.A);
-  example::print("B of the plant", lin.B);
-  example::print("A reproducing the seed's print (g = 9.81 at the printed u_e)", seed_lin.A);
-  example::print("B reproducing the seed's print", seed_lin.B);
+  example::print("u_e (plant, equilibrium_input; seed: [113.1371; 21.2132])", u_e, 8);
+  example::print("A of the plant (g = 10) at (z_e, u_e)", lin.A, 5);
+  example::print("B of the plant", lin.B, 5);
+  example::print("A reproducing the seed's print (g = 9.81 at the printed u_e)", seed_lin.A, 5);
+  example::print("B reproducing the seed's print", seed_lin.B, 5);
   Mat4 A_printed;
   A_printed << 0, 1, 0, 0, 5.0449, 0, -0.9992, 0, 0, 0, 0, 1, -6.9367, 0, 0, 0;
   Mat42 B_printed;

@@ -189,12 +189,9 @@ TEST(Constraints, LimitFormsAndOneSidedRows) {
 }
 
 TEST(Constraints, Pp3StackedConstraints) {
-  MatrixXd Phi(3, 3), Gamma(3, 1), c(2, 3), cz(1, 3);
-  Phi << 0, 0, 1, 0, 1, 0, -1, -2, -3;
-  Gamma << 1, 0, 1;
-  c << 0, 1, 0, 0, 0, 1;
-  cz << 1, 0, 0;
-  const dmpc::DiscreteModel<double> model(Phi, Gamma, c);
+  const dmpc_test::Pp3 pp3;
+  const MatrixXd& cz = pp3.c_z;
+  const dmpc::DiscreteModel<double> model(pp3.Phi, pp3.Gamma, pp3.c);
   dmpc::ConstraintBuilder<double> cb(model, 3, 3);
   cb.linear(MatrixXd::Ones(1, 3), -10.0, 10.0)
       .auxiliary_limits(cz, -std::numeric_limits<double>::infinity(), 5.0);

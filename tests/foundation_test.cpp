@@ -70,12 +70,9 @@ TEST(Prediction, ControlHorizonLastColumnIsSum) {  // SPP10: last block column =
 }
 
 TEST(Prediction, Spp3MatricesAsPrinted) {
-  MatrixXd Phi(3, 3), Gamma(3, 1), c(2, 3), cz(1, 3);
-  Phi << 0, 0, 1, 0, 1, 0, -1, -2, -3;
-  Gamma << 1, 0, 1;
-  c << 0, 1, 0, 0, 0, 1;
-  cz << 1, 0, 0;
-  const dmpc::DiscreteModel<double> model(Phi, Gamma, c);
+  const dmpc_test::Pp3 pp3;
+  const MatrixXd &Phi = pp3.Phi, &c = pp3.c, &cz = pp3.c_z;
+  const dmpc::DiscreteModel<double> model(pp3.Phi, pp3.Gamma, pp3.c);
   const auto pr = dmpc::predict_outputs(model, 3);
   MatrixXd Z_seed(6, 3);  // SPP3 prints this Z (correct)
   Z_seed << 0, 0, 0, 1, 0, 0, 0, 0, 0, -4, 1, 0, 0, 0, 0, 11, -4, 1;

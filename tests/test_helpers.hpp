@@ -44,6 +44,14 @@ inline double rel_diff(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
   return (a - b).cwiseAbs().maxCoeff() / std::max(1.0, b.cwiseAbs().maxCoeff());
 }
 
+/// PP3's system: Φ, Γ, the output map c and the auxiliary output c_z = [1 0 0] (x1 ≤ 5).
+struct Pp3 {
+  Eigen::MatrixXd Phi = (Eigen::MatrixXd(3, 3) << 0, 0, 1, 0, 1, 0, -1, -2, -3).finished();
+  Eigen::MatrixXd Gamma = (Eigen::MatrixXd(3, 1) << 1, 0, 1).finished();
+  Eigen::MatrixXd c = (Eigen::MatrixXd(2, 3) << 0, 1, 0, 0, 0, 1).finished();
+  Eigen::MatrixXd c_z = (Eigen::MatrixXd(1, 3) << 1, 0, 0).finished();
+};
+
 /// The message of the std::invalid_argument that `f` throws, or "<no exception>".
 template <typename F>
 std::string thrown_message(F&& f) {

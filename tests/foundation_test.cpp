@@ -4,6 +4,12 @@
 
 #include <dmpc/dmpc.hpp>
 
+#include <Eigen/Eigenvalues>
+#include <Eigen/QR>
+#include <algorithm>
+#include <complex>
+#include <unsupported/Eigen/MatrixFunctions>
+
 #include "test_helpers.hpp"
 
 using dmpc_test::random_matrix;
@@ -283,4 +289,115 @@ TEST(InvalidInput, ThrowsWithPreciseMessages) {
                   "output map: wrong number of columns"));
   // Q ⪰ 0 may be singular; R = I makes H positive definite anyway.
   EXPECT_NO_THROW(Mpc(model, 3, MatrixXd::Zero(1, 1), R));
+}
+
+// detail/linalg.hpp: the compile-cheap routines behind c2d, the weight checks, stability() and
+// the equality-rank check, each against Eigen's own decompositions (independent code).
+TEST(Linalg, ExpmMatchesEigenMatrixFunctionsAndClosedForms) {
+  double worst = 0;
+  for (int t = 0; t < 300; ++t) {
+    const Eigen::Index n = 1 + t % 9;
+    const double scale = std::pow(10.0, double(t % 5) - 2.0);  // ||A|| from ~1e-2 to ~1e2
+    const MatrixXd A = scale * random_matrix(n, n);
+    const MatrixXd E = A.exp();
+    worst = std::max(worst, rel_diff(dmpc::detail::expm<double>(A), E));
+  }
+  EXPECT_LT(worst, 1e-11);
+  // exp of a nilpotent, a rotation generator and a diagonal matrix, in closed form.
+  MatrixXd N = MatrixXd::Zero(2, 2);
+  N(0, 1) = 3.0;
+  EXPECT_LE((dmpc::detail::expm<double>(N) - (MatrixXd(2, 2) << 1, 3, 0, 1).finished()).norm(),
+            1e-15);
+  const double w = 2.5;
+  MatrixXd S(2, 2);
+  S << 0, -w, w, 0;
+  MatrixXd Rot(2, 2);
+  Rot << std::cos(w), -std::sin(w), std::sin(w), std::cos(w);
+  EXPECT_LE((dmpc::detail::expm<double>(S) - Rot).norm(), 1e-14);
+  const MatrixXd D = Eigen::Vector3d(-20.0, 0.5, 7.0).asDiagonal();
+  const MatrixXd eD = Eigen::Vector3d(std::exp(-20.0), std::exp(0.5), std::exp(7.0)).asDiagonal();
+  EXPECT_LE(rel_diff(dmpc::detail::expm<double>(D), eD), 1e-14);
+  EXPECT_EQ(dmpc::detail::expm<double>(MatrixXd::Zero(3, 3)), MatrixXd::Identity(3, 3));
+}
+
+TEST(Linalg, SymmetricEigenvaluesMatchSelfAdjointEigenSolver) {
+  double worst = 0;
+  for (int t = 0; t < 200; ++t) {
+    const Eigen::Index n = 1 + t % 15;
+    const MatrixXd G = random_matrix(n, n);
+    MatrixXd S = G + G.transpose();
+    if (t % 3 == 0) S = G * G.transpose();  // semidefinite-ish, clustered small eigenvalues
+    const VectorXd ref = Eigen::SelfAdjointEigenSolver<MatrixXd>(S).eigenvalues();
+    const VectorXd got = dmpc::detail::symmetric_eigenvalues<double>(S);
+    worst = std::max(worst, (ref - got).cwiseAbs().maxCoeff() / std::max(1.0, S.norm()));
+  }
+  EXPECT_LT(worst, 1e-13);
+  EXPECT_DOUBLE_EQ(dmpc::smallest_eigenvalue((MatrixXd(2, 2) << 1, 2, 2, 1).finished()), -1.0);
+}
+
+TEST(Linalg, GeneralEigenvaluesMatchEigenSolverIncludingComplexPairs) {
+  double worst = 0;
+  for (int t = 0; t < 200; ++t) {
+    const Eigen::Index n = 1 + t % 12;
+    const MatrixXd A = random_matrix(n, n);
+    const Eigen::VectorXcd ref = Eigen::EigenSolver<MatrixXd>(A, false).eigenvalues();
+    const Eigen::VectorXcd got = dmpc::detail::general_eigenvalues<double>(A);
+    ASSERT_EQ(got.size(), n);
+    // Same multiset: every eigenvalue of one has a partner in the other, and the sums agree.
+    for (Eigen::Index i = 0; i < n; ++i) {
+      double best = 1e300;
+      for (Eigen::Index j = 0; j < n; ++j) best = std::min(best, std::abs(ref(i) - got(j)));
+      worst = std::max(worst, best / A.norm());
+    }
+    EXPECT_LE(std::abs(got.sum() - ref.sum()), 1e-12 * A.norm() * double(n));
+  }
+  EXPECT_LT(worst, 1e-12);
+  // A rotation (pure imaginary pair) and a Jordan block (a defective eigenvalue).
+  const Eigen::VectorXcd rot =
+      dmpc::detail::general_eigenvalues<double>((MatrixXd(2, 2) << 0, -1, 1, 0).finished());
+  EXPECT_NEAR(std::abs(rot(0) - std::complex<double>(0, 1)) *
+                  std::abs(rot(0) - std::complex<double>(0, -1)),
+              0.0, 1e-15);
+  EXPECT_NEAR(rot(0).imag(), -rot(1).imag(), 1e-15);
+  MatrixXd J = MatrixXd::Identity(4, 4);
+  J(0, 1) = J(1, 2) = J(2, 3) = 1.0;
+  const Eigen::VectorXcd ej = dmpc::detail::general_eigenvalues<double>(J);
+  for (Eigen::Index i = 0; i < 4; ++i) EXPECT_NEAR(std::abs(ej(i) - 1.0), 0.0, 1e-3);
+}
+
+TEST(Linalg, RowRankMatchesColumnPivotingQr) {
+  for (int t = 0; t < 200; ++t) {
+    const Eigen::Index rows = 1 + t % 7, cols = 2 + t % 9, r = 1 + t % std::min(rows, cols);
+    const MatrixXd A = random_matrix(rows, r) * random_matrix(r, cols);
+    Eigen::ColPivHouseholderQR<MatrixXd> qr(A.transpose());
+    qr.setThreshold(1e4 * Eigen::NumTraits<double>::epsilon());
+    EXPECT_EQ(dmpc::detail::row_rank<double>(A, 1e4 * Eigen::NumTraits<double>::epsilon()),
+              qr.rank());
+  }
+  EXPECT_EQ(dmpc::detail::row_rank<double>(MatrixXd::Zero(3, 4), 1e-12), 0);
+}
+
+TEST(Linalg, CholeskySolvesAndProductMatchEigen) {
+  const MatrixXd H = dmpc_test::random_spd(40, 0.01, 100.0);
+  MatrixXd L = H;
+  ASSERT_TRUE(dmpc::detail::cholesky_in_place(L));
+  L.triangularView<Eigen::StrictlyUpper>().setZero();
+  const MatrixXd Lref = H.llt().matrixL();
+  EXPECT_LT(rel_diff(L, Lref), 1e-13);
+  const MatrixXd B = random_matrix(40, 5);
+  MatrixXd X = B;
+  dmpc::detail::solve_lower_in_place(L, X);
+  dmpc::detail::solve_lower_transpose_in_place(L, X);
+  EXPECT_LT(rel_diff(X, H.llt().solve(B)), 1e-11);
+  MatrixXd notpd = H;
+  notpd(7, 7) = -1.0;
+  EXPECT_FALSE(dmpc::detail::cholesky_in_place(notpd));
+  const MatrixXd P = random_matrix(230, 300), Q = random_matrix(300, 170);
+  EXPECT_LT(rel_diff(dmpc::detail::multiply<double>(P, Q), MatrixXd(P * Q)), 1e-14);
+  VectorXd y = VectorXd::Ones(230);
+  dmpc::detail::gemv(230, 300, P.data(), 230, Q.col(0).data(), y.data(), 2.0, true);
+  EXPECT_LT(rel_diff(y, VectorXd(VectorXd::Ones(230) + 2.0 * P * Q.col(0))), 1e-14);
+  VectorXd z(300);
+  dmpc::detail::gemv_t(230, 300, P.data(), 230, y.data(), z.data(), 1.0, false);
+  EXPECT_LT(rel_diff(z, VectorXd(P.transpose() * y)), 1e-14);
 }

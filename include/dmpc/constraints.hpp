@@ -372,13 +372,13 @@ class ConstraintBuilder {
     return r;
   }
 
-  // Appends a'U ≤ hi (+ terms) to `up` and −a'U ≤ −lo (− terms) to `dn`, lower side first as
   // Registers a declaration of `channels` × `steps` limits and returns its group index.
   Index new_group(Index channels, Index steps) {
     group_channels_.push_back(channels);
     group_steps_.push_back(steps);
     return groups_++;
   }
+  // Appends a'U ≤ hi (+ terms) to `up` and −a'U ≤ −lo (− terms) to `dn`, lower side first as
   // the seed's [−I; I] (eq. (15)); an infinite side adds no row.
   static void two_sided(const Row& row, Scalar lo, Scalar hi, std::vector<Row>& dn,
                         std::vector<Row>& up) {

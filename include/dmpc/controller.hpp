@@ -5,7 +5,6 @@
 /// applies the first block of U.
 
 #include <Eigen/Core>
-#include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
@@ -15,6 +14,7 @@
 
 #include "dmpc/constraints.hpp"
 #include "dmpc/detail/check.hpp"
+#include "dmpc/detail/linalg.hpp"
 #include "dmpc/gains.hpp"
 #include "dmpc/model.hpp"
 #include "dmpc/prediction.hpp"
@@ -123,6 +123,12 @@ class Controller {
   template <typename DQ, typename DR>
   Controller(const Builder& constraints, const Eigen::MatrixBase<DQ>& Q,
              const Eigen::MatrixBase<DR>& R, const SolverSettings& settings = SolverSettings())
+      : Controller(constraints, Matrix(Q), Matrix(R), settings, Weights{}) {}
+
+ private:
+  struct Weights {};  // selects the constructor below: one instantiation whatever Q's, R's types
+  Controller(const Builder& constraints, const Matrix& Q, const Matrix& R,
+             const SolverSettings& settings, Weights)
       : model_(constraints.model()),
         decision_(constraints.decision()),
         pred_(predict_outputs(constraints.model(), constraints.Np(), constraints.Nu())),
@@ -150,6 +156,7 @@ class Controller {
     check_equalities();
   }
 
+ public:
   /// \brief One receding-horizon step: solve for x[k] and reference `r` (size p: constant target,
   /// or Np·p: preview r_p) and return the status. `input()` is then u[k]. Never throws, never
   /// allocates.
@@ -353,8 +360,7 @@ class Controller {
   // The condensed Hessian must be numerically positive definite; said in terms of Q and R here
   // rather than by the solver ("DualActiveSetSolver: H: ...").
   static CondensedCost<Scalar, N> checked(CondensedCost<Scalar, N> c) {
-    const Eigen::LLT<Matrix> llt(c.H);
-    detail::check_condensed_hessian(llt, c.H, "Controller");
+    detail::checked_condensed_factor<Scalar>(c.H, "Controller");
     return c;
   }
 
@@ -366,9 +372,9 @@ class Controller {
     const Index q = cons_.A_eq.rows();
     if (q == 0) return;
     const Index nU = cons_.decision_size;
-    Eigen::ColPivHouseholderQR<Matrix> qr(cons_.A_eq.transpose());
-    qr.setThreshold(Scalar(1e4) * Eigen::NumTraits<Scalar>::epsilon());
-    bool dependent = qr.rank() < q;
+    const Index rank =
+        detail::row_rank<Scalar>(cons_.A_eq, Scalar(1e4) * Eigen::NumTraits<Scalar>::epsilon());
+    bool dependent = rank < q;
     if constexpr (std::is_same_v<Solver, DualActiveSetSolver<Scalar>>)
       dependent = dependent || solver_.equalities_dependent();
     if (!dependent) return;
@@ -381,8 +387,8 @@ class Controller {
                           " and n = ", n, ": raise Nu or constrain fewer states");
     detail::require(
         false, detail::cat("Controller: equality constraints: the ", q,
-                           " rows of A_eq are linearly dependent (numerical rank ", qr.rank(), ")",
-                           hint, "; the QP would be infeasible at almost every x[k]"));
+                           " rows of A_eq are linearly dependent (numerical rank ", rank, ")", hint,
+                           "; the QP would be infeasible at almost every x[k]"));
   }
 
   // Per-channel first-step bounds on u and Δu read off the stacked rows: an input row at step 0

@@ -3,12 +3,11 @@
 /// \brief The unconstrained MPC law: U* of eq. (11)/(35) and the gains K_r, K_x of eq. (12)/(36),
 /// with a stability report of the unconstrained closed loop.
 
-#include <Eigen/Cholesky>
 #include <Eigen/Core>
-#include <Eigen/Eigenvalues>
 #include <complex>
 
 #include "dmpc/detail/check.hpp"
+#include "dmpc/detail/linalg.hpp"
 #include "dmpc/model.hpp"
 #include "dmpc/prediction.hpp"
 #include "dmpc/types.hpp"
@@ -32,9 +31,9 @@ StabilityReport<typename Derived::Scalar, Derived::RowsAtCompileTime> stability_
   using Scalar = typename Derived::Scalar;
   StabilityReport<Scalar, Derived::RowsAtCompileTime> rep;
   rep.closed_loop = A_cl;
-  Eigen::EigenSolver<MatrixX<Scalar>> es(MatrixX<Scalar>(A_cl), false);
-  rep.eigenvalues = es.eigenvalues();
-  rep.spectral_radius = rep.eigenvalues.cwiseAbs().maxCoeff();
+  rep.eigenvalues = detail::general_eigenvalues<Scalar>(MatrixX<Scalar>(A_cl));
+  rep.spectral_radius =
+      rep.eigenvalues.size() > 0 ? rep.eigenvalues.cwiseAbs().maxCoeff() : Scalar(0);
   return rep;
 }
 
@@ -52,25 +51,25 @@ template <typename Scalar, int N>
 CondensedCost<Scalar, N> condensed_cost(const Prediction<Scalar, N>& pr, const MatrixX<Scalar>& Qp,
                                         const MatrixX<Scalar>& Ru) {
   CondensedCost<Scalar, N> c;
-  c.F_r.noalias() = -(pr.Z.transpose() * Qp);
-  c.H = Ru;
-  c.H.noalias() -= c.F_r * pr.Z;  // R + Z'QZ
-  c.F_x.noalias() = -(c.F_r * pr.W);
+  const MatrixX<Scalar> ZtQ = detail::multiply<Scalar>(pr.Z.transpose(), Qp);  // Z'Q
+  c.F_r = -ZtQ;
+  c.H = Ru + detail::multiply<Scalar>(ZtQ, pr.Z);                // R + Z'QZ
+  c.F_x = detail::multiply<Scalar>(ZtQ, MatrixX<Scalar>(pr.W));  // Z'QW
   return c;
 }
 
 namespace detail {
-/// Throws unless `llt` (the Cholesky factor of H = R + Z'QZ) succeeded and is numerically
-/// nonsingular: smallest pivot² > n·eps·max H_ii, the test the QP solvers apply. The message is
-/// in terms of the weights, since R too small against Z'QZ is what makes H singular.
+/// Throws unless `L` (the Cholesky factor of H = R + Z'QZ, `factored` = the factorisation
+/// succeeded) is numerically nonsingular: smallest pivot² > n·eps·max H_ii, the test the QP
+/// solvers apply. The message is in terms of the weights, since R too small against Z'QZ is what
+/// makes H singular.
 template <typename Scalar>
-void check_condensed_hessian(const Eigen::LLT<MatrixX<Scalar>>& llt, const MatrixX<Scalar>& H,
+void check_condensed_hessian(bool factored, const MatrixX<Scalar>& L, const MatrixX<Scalar>& H,
                              const char* who) {
   const Index n = H.rows();
   const Scalar eps = Eigen::NumTraits<Scalar>::epsilon();
   const Scalar hmax = n > 0 ? H.diagonal().cwiseAbs().maxCoeff() : Scalar(0);
-  const bool factored = llt.info() == Eigen::Success;
-  const Scalar lmin = factored && n > 0 ? llt.matrixLLT().diagonal().minCoeff() : Scalar(0);
+  const Scalar lmin = factored && n > 0 ? L.diagonal().minCoeff() : Scalar(0);
   if (factored && lmin > Scalar(0) && lmin * lmin > Scalar(n) * eps * hmax) return;
   require(false, cat(who, ": H = R + Z'QZ (eq. (11)) is ",
                      factored ? "numerically singular (smallest Cholesky pivot^2 "
@@ -80,6 +79,16 @@ void check_condensed_hessian(const Eigen::LLT<MatrixX<Scalar>>& llt, const Matri
                               : std::string(),
                      "): R is too small relative to Z'QZ; increase R or rescale the inputs and "
                      "outputs"));
+}
+
+/// Factors H = L L' and checks it as check_condensed_hessian does; returns L (lower triangle).
+template <typename Scalar>
+MatrixX<Scalar> checked_condensed_factor(const MatrixX<Scalar>& H, const char* who) {
+  MatrixX<Scalar> L = H;
+  const bool ok = cholesky_in_place(L);
+  check_condensed_hessian(ok, L, H, who);
+  L.template triangularView<Eigen::StrictlyUpper>().setZero();
+  return L;
 }
 }  // namespace detail
 
@@ -110,22 +119,7 @@ class UnconstrainedMpc {
   template <typename DQ, typename DR>
   UnconstrainedMpc(const Model& model, Index Np, Index Nu, const Eigen::MatrixBase<DQ>& Q,
                    const Eigen::MatrixBase<DR>& R)
-      : model_(model), pred_(predict_outputs(model, Np, Nu)) {
-    const Index m = model.inputs(), p = model.outputs();
-    Qp_ = output_weight(Q, p, Np);
-    Ru_ = input_weight(R, m, Nu);
-    const Matrix ZtQ = pred_.Z.transpose() * Qp_;
-    H_ = Ru_;
-    H_.noalias() += ZtQ * pred_.Z;  // eq. (11): R + Z'QZ
-    llt_.compute(H_);
-    detail::check_condensed_hessian(llt_, H_, "UnconstrainedMpc");
-    K_U_ = llt_.solve(ZtQ);           // H⁻¹ Z'Q by two triangular solves
-    K_r_ = K_U_.topRows(m);           // eq. (12)
-    K_x_.noalias() = K_r_ * pred_.W;  // eq. (12): K_x = K_r W
-    K_r_target_ = Eigen::Matrix<Scalar, M, P>::Zero(m, p);
-    for (Index i = 0; i < Np; ++i) K_r_target_ += K_r_.middleCols(i * p, p);  // K_r (1 ⊗ I_p)
-    e_.resize(Np * p);
-  }
+      : UnconstrainedMpc(model, Np, Nu, Matrix(Q), Matrix(R), Weights{}) {}
 
   /// Nu = Np (eqs. (11)–(12)).
   template <typename DQ, typename DR>
@@ -142,8 +136,8 @@ class UnconstrainedMpc {
   const Matrix& Q() const { return Qp_; }                                 ///< stacked output weight
   const Matrix& R() const { return Ru_; }                                 ///< stacked input weight
   const Matrix& H() const { return H_; }                                  ///< R + Z'QZ
-  const Eigen::LLT<Matrix>& H_factor() const { return llt_; }             ///< Cholesky factor of H
-  const Matrix& K_U() const { return K_U_; }  ///< H⁻¹ Z'Q (U* = K_U (r_p − W x))
+  const Matrix& H_factor() const { return L_; }  ///< L of the Cholesky factorisation H = L L'
+  const Matrix& K_U() const { return K_U_; }     ///< H⁻¹ Z'Q (U* = K_U (r_p − W x))
   const Eigen::Matrix<Scalar, M, Dynamic>& K_r() const { return K_r_; }  ///< eq. (12)
   const Eigen::Matrix<Scalar, M, N>& K_x() const { return K_x_; }        ///< eq. (12)
   /// K_r (1_Np ⊗ I_p): the reference gain for a constant target r (r_p = 1 ⊗ r).
@@ -196,6 +190,26 @@ class UnconstrainedMpc {
   }
 
  private:
+  struct Weights {};  // selects the constructor below: one instantiation whatever Q's, R's types
+  UnconstrainedMpc(const Model& model, Index Np, Index Nu, const Matrix& Q, const Matrix& R,
+                   Weights)
+      : model_(model), pred_(predict_outputs(model, Np, Nu)) {
+    const Index m = model.inputs(), p = model.outputs();
+    Qp_ = output_weight(Q, p, Np);
+    Ru_ = input_weight(R, m, Nu);
+    const Matrix ZtQ = detail::multiply<Scalar>(pred_.Z.transpose(), Qp_);
+    H_ = Ru_ + detail::multiply<Scalar>(ZtQ, pred_.Z);  // eq. (11): R + Z'QZ
+    L_ = detail::checked_condensed_factor<Scalar>(H_, "UnconstrainedMpc");
+    K_U_ = ZtQ;  // H⁻¹ Z'Q by two triangular solves with the Cholesky factor
+    detail::solve_lower_in_place<Scalar>(L_, K_U_);
+    detail::solve_lower_transpose_in_place<Scalar>(L_, K_U_);
+    K_r_ = K_U_.topRows(m);                                                      // eq. (12)
+    K_x_ = detail::multiply<Scalar>(K_U_.topRows(m), MatrixX<Scalar>(pred_.W));  // K_x = K_r W
+    K_r_target_ = Eigen::Matrix<Scalar, M, P>::Zero(m, p);
+    for (Index i = 0; i < Np; ++i) K_r_target_ += K_r_.middleCols(i * p, p);  // K_r (1 ⊗ I_p)
+    e_.resize(Np * p);
+  }
+
   // The message for a rejected x or r (formatted only on this failure path).
   template <typename DX, typename DRef>
   void throw_bad_step_input(const Eigen::MatrixBase<DX>& x,
@@ -232,7 +246,7 @@ class UnconstrainedMpc {
   Model model_;
   Prediction<Scalar, N> pred_;
   Matrix Qp_, Ru_, H_, K_U_;
-  Eigen::LLT<Matrix> llt_;
+  Matrix L_;  // Cholesky factor of H (lower triangular)
   Eigen::Matrix<Scalar, M, Dynamic> K_r_;
   Eigen::Matrix<Scalar, M, N> K_x_;
   Eigen::Matrix<Scalar, M, P> K_r_target_;

@@ -4,9 +4,9 @@
 /// its zero-order-hold discretisation c2d, and the augmented incremental (Δu) model of Example 4.
 
 #include <Eigen/Core>
-#include <unsupported/Eigen/MatrixFunctions>
 
 #include "dmpc/detail/check.hpp"
+#include "dmpc/detail/linalg.hpp"
 #include "dmpc/types.hpp"
 
 namespace dmpc {
@@ -100,18 +100,31 @@ struct ZohDiscretisation {
   Eigen::Matrix<Scalar, N, M> Gamma;  ///< ∫_0^h e^{A s} ds B
 };
 
+namespace detail {
+/// exp([[A, B], [0, 0]] h) on run-time sized matrices: one instantiation per scalar type,
+/// whatever the model's sizes (detail::expm, scaling and squaring with Padé 13).
+template <typename Scalar>
+MatrixX<Scalar> zoh_exponential(const MatrixX<Scalar>& A, const MatrixX<Scalar>& B, Scalar h) {
+  const Index n = A.rows(), m = B.cols();
+  MatrixX<Scalar> blk = MatrixX<Scalar>::Zero(n + m, n + m);
+  blk.topLeftCorner(n, n) = A * h;
+  blk.topRightCorner(n, m) = B * h;
+  return expm(blk);
+}
+}  // namespace detail
+
 /// \brief Zero-order-hold discretisation of x' = A x + B u with sampling time h (MATLAB's
 /// `[phi, gamma] = c2d(A, B, h)`).
 ///
-/// Computes exp([[A, B], [0, 0]] h) = [[Φ, Γ], [0, I]] with Eigen's MatrixFunctions (scaling and
-/// squaring Padé), so Γ needs no inverse of A (A may be singular).
+/// Computes exp([[A, B], [0, 0]] h) = [[Φ, Γ], [0, I]] by scaling and squaring with the [13/13]
+/// Padé approximant (Higham 2005, detail::expm; checked against Eigen's MatrixFunctions in the
+/// tests), so Γ needs no inverse of A (A may be singular).
 template <typename DA, typename DB>
 ZohDiscretisation<typename DA::Scalar, DA::RowsAtCompileTime, DB::ColsAtCompileTime> c2d(
     const Eigen::MatrixBase<DA>& A, const Eigen::MatrixBase<DB>& B, typename DA::Scalar h) {
   using Scalar = typename DA::Scalar;
   constexpr int N = DA::RowsAtCompileTime;
   constexpr int M = DB::ColsAtCompileTime;
-  constexpr int S = detail::add_sizes(N, M);
   detail::check_square(A, "c2d: A");
   detail::require(B.rows() == A.rows(), detail::cat("c2d: B: wrong number of rows: expected ",
                                                     A.rows(), " (rows of A), got ", B.rows()));
@@ -120,10 +133,8 @@ ZohDiscretisation<typename DA::Scalar, DA::RowsAtCompileTime, DB::ColsAtCompileT
   detail::require(std::isfinite(double(h)) && h > Scalar(0),
                   detail::cat("c2d: h: sampling time must be finite and > 0, got ", h));
   const Index n = A.rows(), m = B.cols();
-  Eigen::Matrix<Scalar, S, S> blk = Eigen::Matrix<Scalar, S, S>::Zero(n + m, n + m);
-  blk.topLeftCorner(n, n) = A * h;
-  blk.topRightCorner(n, m) = B * h;
-  const Eigen::Matrix<Scalar, S, S> E = blk.exp();
+  const MatrixX<Scalar> E =
+      detail::zoh_exponential<Scalar>(MatrixX<Scalar>(A), MatrixX<Scalar>(B), h);
   ZohDiscretisation<Scalar, N, M> d;
   d.Phi = E.topLeftCorner(n, n);
   d.Gamma = E.topRightCorner(n, m);

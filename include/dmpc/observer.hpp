@@ -23,13 +23,13 @@
 /// \endcode
 
 #include <Eigen/Core>
-#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <complex>
 #include <string>
 #include <vector>
 
 #include "dmpc/detail/check.hpp"
+#include "dmpc/detail/linalg.hpp"
 #include "dmpc/place.hpp"
 #include "dmpc/simulation.hpp"
 #include "dmpc/types.hpp"
@@ -179,8 +179,7 @@ class ObserverCore {
     G_ = B;
     E_ = A;
     E_.noalias() -= L_ * C;
-    Eigen::EigenSolver<MatrixX<Scalar>> es(MatrixX<Scalar>(E_), false);
-    eig_ = es.eigenvalues();
+    eig_ = detail::general_eigenvalues<Scalar>(MatrixX<Scalar>(E_));
     z_.setZero(n);
     zprev_.setZero(n);
     ue_.setZero(m);

@@ -4,22 +4,48 @@
 /// I_Np ⊗ Q and I_Nu ⊗ R, or full stacked matrices, with the checks Q = Q' ⪰ 0, R = R' ≻ 0.
 
 #include <Eigen/Core>
-#include <Eigen/Eigenvalues>
 #include <string>
 
 #include "dmpc/detail/check.hpp"
+#include "dmpc/detail/linalg.hpp"
 #include "dmpc/types.hpp"
 
 namespace dmpc {
 
-/// Smallest eigenvalue of a symmetric (square) matrix S, by a self-adjoint eigensolver: the
+/// Smallest eigenvalue of a symmetric (square) matrix S, by the cyclic Jacobi method: the
 /// quantity the Q ⪰ 0 and R ≻ 0 checks of eq. (10) test. O(n³); for build time only.
 template <typename Derived>
 typename Derived::Scalar smallest_eigenvalue(const Eigen::MatrixBase<Derived>& S) {
   using Scalar = typename Derived::Scalar;
-  Eigen::SelfAdjointEigenSolver<MatrixX<Scalar>> es(S, Eigen::EigenvaluesOnly);
-  return es.eigenvalues().minCoeff();
+  if (S.rows() == 0) return Scalar(0);
+  return detail::symmetric_eigenvalues<Scalar>(MatrixX<Scalar>(S))(0);
 }
+
+namespace detail {
+/// stack_weight on a run-time sized matrix: one instantiation per scalar type, whatever the
+/// sizes or expression types the caller passes.
+template <typename Scalar>
+MatrixX<Scalar> stack_weight_impl(const MatrixX<Scalar>& W, Index block, Index count,
+                                  const std::string& name, bool positive_definite) {
+  const Index full = block * count;
+  require((W.rows() == block && W.cols() == block) || (W.rows() == full && W.cols() == full),
+          cat(name, ": wrong size: expected ", block, "x", block, " (per step) or ", full, "x",
+              full, " (stacked), got ", W.rows(), "x", W.cols()));
+  check_symmetric(W, name);
+  const Scalar lmin = smallest_eigenvalue(W);
+  const Scalar scale = std::max(Scalar(1), W.cwiseAbs().maxCoeff());
+  const Scalar tol = Scalar(W.rows()) * Eigen::NumTraits<Scalar>::epsilon() * scale;
+  if (positive_definite)
+    require(lmin > tol, cat(name, ": not positive definite (smallest eigenvalue ", lmin, ")"));
+  else
+    require(lmin >= -tol,
+            cat(name, ": not positive semidefinite (smallest eigenvalue ", lmin, ")"));
+  if (W.rows() == full) return W;
+  MatrixX<Scalar> S = MatrixX<Scalar>::Zero(full, full);
+  for (Index i = 0; i < count; ++i) S.block(i * block, i * block, block, block) = W;
+  return S;
+}
+}  // namespace detail
 
 /// \brief Stacks a weight for `count` horizon steps: a block x block matrix becomes
 /// I_count ⊗ W (SPP10's Q_p = I ⊗ Q); a (count·block)-square matrix is taken as it is.
@@ -31,26 +57,8 @@ MatrixX<typename Derived::Scalar> stack_weight(const Eigen::MatrixBase<Derived>&
                                                Index count, const std::string& name,
                                                bool positive_definite) {
   using Scalar = typename Derived::Scalar;
-  const Index full = block * count;
-  detail::require(
-      (W.rows() == block && W.cols() == block) || (W.rows() == full && W.cols() == full),
-      detail::cat(name, ": wrong size: expected ", block, "x", block, " (per step) or ", full, "x",
-                  full, " (stacked), got ", W.rows(), "x", W.cols()));
-  detail::check_symmetric(W, name);
-  const Scalar lmin = smallest_eigenvalue(W);
-  const Scalar scale = std::max(Scalar(1), W.cwiseAbs().maxCoeff());
-  const Scalar tol = Scalar(W.rows()) * Eigen::NumTraits<Scalar>::epsilon() * scale;
-  if (positive_definite)
-    detail::require(lmin > tol,
-                    detail::cat(name, ": not positive definite (smallest eigenvalue ", lmin, ")"));
-  else
-    detail::require(
-        lmin >= -tol,
-        detail::cat(name, ": not positive semidefinite (smallest eigenvalue ", lmin, ")"));
-  if (W.rows() == full) return W;
-  MatrixX<Scalar> S = MatrixX<Scalar>::Zero(full, full);
-  for (Index i = 0; i < count; ++i) S.block(i * block, i * block, block, block) = W;
-  return S;
+  return detail::stack_weight_impl<Scalar>(MatrixX<Scalar>(W), block, count, name,
+                                           positive_definite);
 }
 
 /// Q_p = I_Np ⊗ Q (or the stacked Q as given), Q = Q' ⪰ 0 — the output weight of eq. (10).

@@ -9,7 +9,6 @@
 /// A the stacked constraint rows of eqs. (16), (21)–(23)); f, b, b_eq change at every solve.
 /// The KKT conditions it meets are eq. (32) (SPP 5).
 
-#include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
@@ -20,6 +19,7 @@
 #include <vector>
 
 #include "dmpc/detail/check.hpp"
+#include "dmpc/detail/linalg.hpp"
 #include "dmpc/qp/status.hpp"
 
 namespace dmpc {
@@ -101,14 +101,14 @@ class DualActiveSetSolver {
   template <typename DH, typename DA, typename DE>
   DualActiveSetSolver(const Eigen::MatrixBase<DH>& H, const Eigen::MatrixBase<DA>& A,
                       const Eigen::MatrixBase<DE>& A_eq, const Settings& settings = Settings()) {
-    init(H, A, A_eq, settings);
+    init(Matrix(H), Matrix(A), Matrix(A_eq), settings);  // one instantiation of init
   }
 
   /// Builds the solver for a QP without equality constraints (see the main constructor).
   template <typename DH, typename DA>
   DualActiveSetSolver(const Eigen::MatrixBase<DH>& H, const Eigen::MatrixBase<DA>& A,
                       const Settings& settings = Settings()) {
-    init(H, A, Matrix(0, H.cols()), settings);
+    init(Matrix(H), Matrix(A), Matrix(0, H.cols()), settings);
   }
 
   /// \brief Solves the QP for new data f (n), b (m; entries may be +inf: row ignored) and
@@ -208,8 +208,8 @@ class DualActiveSetSolver {
       while (true) {
         if (iterations_ >= settings_.max_iterations) return finish(QpStatus::max_iterations);
         const Eigen::Index nq = n_ - q_;
-        const Scalar d2 = d_.tail(nq).squaredNorm();
-        const Scalar dn = d2 + d_.head(q_).squaredNorm();
+        const Scalar d2 = detail::dot(d_.data() + q_, d_.data() + q_, nq);
+        const Scalar dn = d2 + detail::dot(d_.data(), d_.data(), q_);
         const Scalar dep = settings_.dependency_tolerance;
         const bool dependent = !(d2 > dep * dep * dn) || dn == Scalar(0);
         // r = R^{-1} d1: rate at which the active multipliers decrease.
@@ -252,8 +252,8 @@ class DualActiveSetSolver {
           // Partial step: the multiplier of row l reaches zero; drop it and retry row p.
           const Scalar t = t2;
           if (!dependent) {
-            z_.noalias() = J_.rightCols(nq) * d_.tail(nq);
-            U_.noalias() -= t * z_;
+            J2_times_d(nq);
+            detail::axpy(n_, -t, z_.data(), U_.data());
             sp -= t * d2;
           }
           u_.head(q_).noalias() -= t * r_.head(q_);
@@ -262,8 +262,8 @@ class DualActiveSetSolver {
         } else {
           // Full step: row p becomes active.
           const Scalar t = t1;
-          z_.noalias() = J_.rightCols(nq) * d_.tail(nq);
-          U_.noalias() -= t * z_;
+          J2_times_d(nq);
+          detail::axpy(n_, -t, z_.data(), U_.data());
           u_.head(q_).noalias() -= t * r_.head(q_);
           up += t;
           add(p, up, true);
@@ -361,11 +361,11 @@ class DualActiveSetSolver {
     m_ = A.rows();
     me_ = A_eq.rows();
     H_ = H;
-    Eigen::LLT<Matrix> llt(H_);
+    Matrix L = H_;  // Cholesky factor H = L L' (lower triangle)
     const Scalar hmax = H_.diagonal().cwiseAbs().maxCoeff();
-    bool pd = llt.info() == Eigen::Success;
+    bool pd = detail::cholesky_in_place(L);
     if (pd) {
-      const Scalar lmin = llt.matrixLLT().diagonal().minCoeff();
+      const Scalar lmin = L.diagonal().minCoeff();
       pd =
           lmin > Scalar(0) && lmin * lmin > Scalar(n_) * Eigen::NumTraits<Scalar>::epsilon() * hmax;
     }
@@ -378,7 +378,7 @@ class DualActiveSetSolver {
     // J = L^{-T}: the Goldfarb–Idnani working basis (J J' = H^{-1}); obtained by a triangular
     // solve with the identity, never used to solve with H.
     J_ = Matrix::Identity(n_, n_);
-    llt.matrixU().solveInPlace(J_);
+    detail::solve_lower_transpose_in_place(L, J_);
     R_ = Matrix::Zero(n_, n_);
     d_.setZero(n_);
     z_.setZero(n_);
@@ -402,7 +402,7 @@ class DualActiveSetSolver {
     q_ = 0;
     eq_dependent_ = me_ > n_;
     for (Eigen::Index i = 0; i < me_ && !eq_dependent_; ++i) {
-      d_.noalias() = J_.transpose() * Aeqt.col(i);
+      detail::gemv_t(n_, n_, J_.data(), n_, Aeqt.col(i).data(), d_.data(), Scalar(1), false);
       if (is_dependent()) {
         eq_dependent_ = true;
       } else {
@@ -433,8 +433,8 @@ class DualActiveSetSolver {
   // True when d = J'a has a negligible component outside the span of the active normals.
   bool is_dependent() const {
     const Eigen::Index nq = n_ - q_;
-    const Scalar d2 = d_.tail(nq).squaredNorm();
-    const Scalar dn = d2 + d_.head(q_).squaredNorm();
+    const Scalar d2 = detail::dot(d_.data() + q_, d_.data() + q_, nq);
+    const Scalar dn = d2 + detail::dot(d_.data(), d_.data(), q_);
     const Scalar dep = settings_.dependency_tolerance;
     return dn == Scalar(0) || !(d2 > dep * dep * dn);
   }
@@ -469,16 +469,17 @@ class DualActiveSetSolver {
   void add_factor(bool have_z) {
     const Eigen::Index nq = n_ - q_;
     if (nq > 1) {
-      auto v = d_.tail(nq);
-      const Scalar norm = v.norm();
-      const Scalar alpha = v(0) >= Scalar(0) ? -norm : norm;
-      if (!have_z) z_.noalias() = J_.rightCols(nq) * v;
-      z_ -= alpha * J_.col(q_);                            // J2 v with v = d2 - alpha e_1
-      z_ *= Scalar(1) / (norm * (norm + std::abs(v(0))));  // 2 / v'v
-      v(0) -= alpha;
-      J_.rightCols(nq).noalias() -= z_ * v.transpose();
-      v(0) = alpha;
-      v.tail(nq - 1).setZero();
+      Scalar* v = d_.data() + q_;
+      const Scalar norm = std::sqrt(detail::dot(v, v, nq));
+      const Scalar alpha = v[0] >= Scalar(0) ? -norm : norm;
+      if (!have_z) J2_times_d(nq);
+      detail::axpy(n_, -alpha, J_.col(q_).data(), z_.data());  // J2 v with v = d2 - alpha e_1
+      z_ *= Scalar(1) / (norm * (norm + std::abs(v[0])));      // 2 / v'v
+      v[0] -= alpha;
+      for (Eigen::Index j = 0; j < nq; ++j)  // J2 <- J2 - z v'
+        if (v[j] != Scalar(0)) detail::axpy(n_, -v[j], z_.data(), J_.col(q_ + j).data());
+      v[0] = alpha;
+      for (Eigen::Index j = 1; j < nq; ++j) v[j] = Scalar(0);
       rotations_since_refresh_ += nq;
     }
     R_.col(q_).head(q_ + 1) = d_.head(q_ + 1);
@@ -590,8 +591,9 @@ class DualActiveSetSolver {
         if (A(rep_row[dir], j) != Scalar(0)) last[dir] = j;
       order[dir] = static_cast<Eigen::Index>(dir);
     }
-    std::stable_sort(order.begin(), order.end(),
-                     [&last](Eigen::Index a, Eigen::Index b) { return last[a] < last[b]; });
+    std::stable_sort(order.begin(), order.end(), [&last](Eigen::Index a, Eigen::Index b) {
+      return last[static_cast<std::size_t>(a)] < last[static_cast<std::size_t>(b)];
+    });
     std::vector<Eigen::Index> new_of_old(rep_row.size());
     for (std::size_t pos = 0; pos < order.size(); ++pos)
       new_of_old[static_cast<std::size_t>(order[pos])] = static_cast<Eigen::Index>(pos);
@@ -661,7 +663,12 @@ class DualActiveSetSolver {
     const Eigen::Index r = ref_[static_cast<std::size_t>(i)];
     if (r < 0) return coef_(i) * U_(-1 - r);
     const Eigen::Index len = len_(r);
-    return coef_(i) * Dt_.col(r).head(len).dot(U_.head(len));
+    return coef_(i) * detail::dot(Dt_.col(r).data(), U_.data(), len);
+  }
+
+  // z_ = J2 d2: J's columns q_..n-1 times d_'s entries q_..n-1 (the primal step direction).
+  void J2_times_d(Eigen::Index nq) {
+    detail::gemv(n_, nq, J_.data() + q_ * n_, n_, d_.data() + q_, z_.data(), Scalar(1), false);
   }
 
   // d_ = J' a_p.
@@ -669,7 +676,7 @@ class DualActiveSetSolver {
     const Eigen::Index r = ref_[static_cast<std::size_t>(p)];
     if (r >= 0) {
       const Eigen::Index len = len_(r);
-      d_.noalias() = J_.topRows(len).transpose() * Dt_.col(r).head(len);
+      detail::gemv_t(len, n_, J_.data(), n_, Dt_.col(r).data(), d_.data(), Scalar(1), false);
       if (coef_(p) != Scalar(1)) d_ *= coef_(p);
     } else {
       d_ = coef_(p) * J_.row(-1 - r).transpose();
@@ -699,12 +706,12 @@ class DualActiveSetSolver {
   // U and the active multipliers u_ for the working set held as equalities:
   //   R'w = b_W,  U = J1 w - J2 J2' f,  R u = -(w + J1' f).
   void solve_working_set(const Eigen::Ref<const Vector>& b_eq) {
-    d_.noalias() = J_.transpose() * f_;  // reuse d_ as J'f
+    detail::gemv_t(n_, n_, J_.data(), n_, f_.data(), d_.data(), Scalar(1), false);  // d_ = J'f
     for (Eigen::Index k = 0; k < q_; ++k) w_(k) = k < me_ ? b_eq(active_(k)) : b_(active_(k));
     solve_Rt(w_);
     const Eigen::Index nq = n_ - q_;
-    U_.noalias() = J_.leftCols(q_) * w_.head(q_);
-    U_.noalias() -= J_.rightCols(nq) * d_.tail(nq);
+    detail::gemv(n_, q_, J_.data(), n_, w_.data(), U_.data(), Scalar(1), false);
+    detail::gemv(n_, nq, J_.data() + q_ * n_, n_, d_.data() + q_, U_.data(), Scalar(-1), true);
     u_.head(q_) = -(w_.head(q_) + d_.head(q_));
     solve_R(u_);
   }
@@ -735,7 +742,7 @@ class DualActiveSetSolver {
       w_(k) = k < me_ ? Aeq_.row(i).dot(U_) - b_eq(i) : row_times_U(i) - b_(i);
     }
     solve_Rt(w_);
-    U_.noalias() -= J_.leftCols(q_) * w_.head(q_);
+    detail::gemv(n_, q_, J_.data(), n_, w_.data(), U_.data(), Scalar(-1), true);
     solve_R(w_);
     u_.head(q_) += w_.head(q_);
   }

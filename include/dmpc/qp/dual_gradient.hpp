@@ -131,14 +131,14 @@ class DualGradientSolver {
   template <typename DH, typename DA, typename DE>
   DualGradientSolver(const Eigen::MatrixBase<DH>& H, const Eigen::MatrixBase<DA>& A,
                      const Eigen::MatrixBase<DE>& A_eq, const Settings& settings = Settings()) {
-    init(H, A, A_eq, settings);
+    init(Matrix(H), Matrix(A), Matrix(A_eq), settings);  // one instantiation of init
   }
 
   /// Builds the solver for a QP without equality constraints (see the main constructor).
   template <typename DH, typename DA>
   DualGradientSolver(const Eigen::MatrixBase<DH>& H, const Eigen::MatrixBase<DA>& A,
                      const Settings& settings = Settings()) {
-    init(H, A, Matrix(0, H.cols()), settings);
+    init(Matrix(H), Matrix(A), Matrix(0, H.cols()), settings);
   }
 
   /// \brief Runs GPAD (Algorithm 1 of the file comment) for f (n), b (m; +inf entries: row

@@ -8,10 +8,38 @@ if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR)
 else()
   set(DMPC_TOP_LEVEL OFF)
 endif()
+# Whether the user chose the tests / benchmarks explicitly: then a missing GoogleTest or Google
+# Benchmark is an error; left at their defaults, they are skipped with a message instead, so
+# that the plain `cmake -S . -B build` of a user without them still builds the library and
+# examples.
+# (Remembered across re-configures in an internal cache entry.)
+foreach(_dmpc_opt TESTS BENCHMARKS)
+  if(NOT DEFINED DMPC_BUILD_${_dmpc_opt} AND NOT DEFINED _DMPC_${_dmpc_opt}_DEFAULTED)
+    set(_DMPC_${_dmpc_opt}_DEFAULTED ON CACHE INTERNAL "DMPC_BUILD_${_dmpc_opt} left at its default")
+  endif()
+endforeach()
 option(DMPC_BUILD_TESTS "Build dmpc's tests" ${DMPC_TOP_LEVEL})
 option(DMPC_BUILD_EXAMPLES "Build dmpc's examples" ${DMPC_TOP_LEVEL})
 option(DMPC_BUILD_BENCHMARKS "Build dmpc's benchmarks" ${DMPC_TOP_LEVEL})
 option(DMPC_INSTALL "Generate dmpc's install rules" ${DMPC_TOP_LEVEL})
+# -Werror for dmpc's own targets (tests, examples, benchmarks) only when asked: the presets and
+# CI turn it on; a user's build never fails because a compiler grew a new warning.
+option(DMPC_WERROR "Treat warnings as errors in dmpc's own targets" OFF)
+
+if(DMPC_BUILD_TESTS AND _DMPC_TESTS_DEFAULTED)
+  find_package(GTest QUIET)
+  if(NOT GTest_FOUND)
+    message(STATUS "dmpc: GoogleTest not found: tests skipped (set DMPC_BUILD_TESTS=ON to require them)")
+    set(DMPC_BUILD_TESTS OFF)
+  endif()
+endif()
+if(DMPC_BUILD_BENCHMARKS AND _DMPC_BENCHMARKS_DEFAULTED)
+  find_package(benchmark QUIET)
+  if(NOT benchmark_FOUND)
+    message(STATUS "dmpc: Google Benchmark not found: benchmarks skipped (set DMPC_BUILD_BENCHMARKS=ON to require it)")
+    set(DMPC_BUILD_BENCHMARKS OFF)
+  endif()
+endif()
 
 include(GNUInstallDirs)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -37,11 +65,13 @@ if(DMPC_INSTALL)
   install(FILES ${CMAKE_CURRENT_BINARY_DIR}/dmpcConfig.cmake
                 ${CMAKE_CURRENT_BINARY_DIR}/dmpcConfigVersion.cmake
           DESTINATION ${DMPC_CMAKE_DIR})
+  install(FILES LICENSE README.md DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/dmpc)
 endif()
 
-# Warnings are errors for dmpc's own targets only; consumers never see these flags.
+# Warnings for dmpc's own targets only (errors with DMPC_WERROR); consumers never see these.
 function(dmpc_project_warnings target)
-  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Werror)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic
+                         $<$<BOOL:${DMPC_WERROR}>:-Werror>)
 endfunction()
 
 if(DMPC_BUILD_TESTS)

@@ -11,6 +11,11 @@ function(run)
 endfunction()
 if(MODE STREQUAL "install")
   run(${CMAKE_COMMAND} --install ${DMPC_BUILD} --prefix ${WORK}/prefix)
+  # The licence travels with the package.
+  file(GLOB _license ${WORK}/prefix/share/doc/dmpc/LICENSE)
+  if(NOT _license)
+    message(FATAL_ERROR "LICENSE not installed to share/doc/dmpc")
+  endif()
   run(${CMAKE_COMMAND} -S ${SOURCE} -B ${WORK}/build -DCMAKE_PREFIX_PATH=${WORK}/prefix
       -DCONSUME=find_package)
 else()

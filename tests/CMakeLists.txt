@@ -7,6 +7,9 @@ function(dmpc_add_gtest name)
   target_link_libraries(${name} PRIVATE dmpc::dmpc GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/examples)
   dmpc_project_warnings(${name})
+  # Eigen's assertions stay on in every build type (the tests rely on them, e.g. the
+  # EIGEN_RUNTIME_NO_MALLOC guard): a Release build of the tests is still a checked one.
+  target_compile_options(${name} PRIVATE -UNDEBUG)
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST
                        PROPERTIES ENVIRONMENT "DMPC_SHARED_DIR=${DMPC_SHARED_DIR}")
 endfunction()
@@ -53,6 +56,36 @@ add_test(NAME headers.self_contained
                  -DEIGEN=$<TARGET_PROPERTY:Eigen3::Eigen,INTERFACE_INCLUDE_DIRECTORIES>
                  "-DHEADERS=${_headers}"
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/check_headers.cmake)
+
+# A user's translation unit with dmpc's headers as plain -I under -Wall -Wextra -Wpedantic
+# -Wshadow -Wconversion -Wsign-conversion -Werror: g++ and clang++ (when found), C++17 and C++20.
+set(_consumer_compilers ${CMAKE_CXX_COMPILER})
+find_program(DMPC_CLANGXX clang++ DOC "clang++ for the consumer.warnings test (optional)")
+find_program(DMPC_GXX g++ DOC "g++ for the consumer.warnings test (optional)")
+foreach(_cxx IN ITEMS ${DMPC_GXX} ${DMPC_CLANGXX})
+  get_filename_component(_real_cxx ${_cxx} REALPATH)
+  get_filename_component(_real_main ${CMAKE_CXX_COMPILER} REALPATH)
+  if(NOT _real_cxx STREQUAL _real_main)
+    list(APPEND _consumer_compilers ${_cxx})
+  endif()
+endforeach()
+add_test(NAME consumer.warnings
+         COMMAND ${CMAKE_COMMAND} "-DCOMPILERS=${_consumer_compilers}"
+                 -DINCLUDE=${PROJECT_SOURCE_DIR}/include
+                 -DEIGEN=$<TARGET_PROPERTY:Eigen3::Eigen,INTERFACE_INCLUDE_DIRECTORIES>
+                 -DSOURCE=${CMAKE_CURRENT_SOURCE_DIR}/consumer/consumer.cpp
+                 -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/check.cmake)
+set_tests_properties(consumer.warnings PROPERTIES TIMEOUT 900)
+
+# Compile-cost probes (tools/compile_cost): they must keep compiling; their cost is measured by
+# tools/compile_cost/measure.sh, not here.
+foreach(_probe controller_probe unconstrained_probe)
+  add_executable(${_probe} ${PROJECT_SOURCE_DIR}/tools/compile_cost/${_probe}.cpp)
+  target_link_libraries(${_probe} PRIVATE dmpc::dmpc)
+  dmpc_project_warnings(${_probe})
+  add_test(NAME compile_cost.${_probe} COMMAND ${_probe})
+endforeach()
 
 # Consuming dmpc: installed + find_package, and add_subdirectory.
 add_test(NAME package.find_package

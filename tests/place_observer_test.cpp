@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <complex>
 #include <cstdio>
+#include <limits>
 #include <random>
 #include <string>
 #include <unsupported/Eigen/MatrixFunctions>
@@ -594,3 +595,27 @@ TEST(Observers, FixedSizeFloatRuns) {
 }
 
 }  // namespace
+
+// Build-time validation of place / observer_gain (docs/reliability.md): the message names the
+// function, the argument and the fault.
+TEST(Validation, PlaceAndObserverGainNameTheFaultyArgument) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  MatrixXd A(2, 2);
+  A << 0, 1, -2, -3;
+  const MatrixXd B = (MatrixXd(2, 1) << 0, 1).finished(), C = (MatrixXd(1, 2) << 1, 0).finished();
+  auto expect = [](const std::string& msg, const char* a, const char* b) {
+    EXPECT_EQ(msg.rfind("dmpc: ", 0), 0u) << msg;
+    EXPECT_NE(msg.find(a), std::string::npos) << msg;
+    EXPECT_NE(msg.find(b), std::string::npos) << msg;
+  };
+  expect(dmpc_test::thrown_message(
+             [&] { dmpc::observer_gain(A, MatrixXd::Ones(1, 3), VectorXd::Constant(2, -1.0)); }),
+         "observer_gain: C", "wrong number of columns");
+  expect(dmpc_test::thrown_message([&] { dmpc::observer_gain(A, C, VectorXd::Constant(3, -1.0)); }),
+         "observer_gain: poles", "wrong size");
+  expect(dmpc_test::thrown_message([&] { dmpc::place(A, B, (VectorXd(2) << -1, nan).finished()); }),
+         "place: poles", "non-finite entry");
+  expect(dmpc_test::thrown_message(
+             [&] { dmpc::place(A, MatrixXd::Ones(3, 1), VectorXd::Constant(2, -1.0)); }),
+         "place: B", "wrong number of rows");
+}

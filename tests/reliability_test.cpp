@@ -402,14 +402,8 @@ TEST(Validation, ObserversPlaceAndSimulation) {
   EXPECT_INVALID(obs.reset(VectorXd::Constant(2, kNan)), "LuenbergerObserver: z0", "non-finite");
   EXPECT_INVALID(DLO(A, B, C, MatrixXd::Ones(1, 1)), "DiscreteLuenbergerObserver: L", "wrong size");
   EXPECT_INVALID(DLO(A, MatrixXd(2, 0), C, L), "DiscreteLuenbergerObserver: Gamma", "wrong size");
-  EXPECT_INVALID(dmpc::observer_gain(A, MatrixXd::Ones(1, 3), VectorXd::Constant(2, -1.0)),
-                 "observer_gain: C", "wrong number of columns");
-  EXPECT_INVALID(dmpc::observer_gain(A, C, VectorXd::Constant(3, -1.0)), "observer_gain: poles",
-                 "wrong size");
-  EXPECT_INVALID(dmpc::place(A, B, (VectorXd(2) << -1, kNan).finished()), "place: poles",
-                 "non-finite entry");
-  EXPECT_INVALID(dmpc::place(A, MatrixXd::Ones(3, 1), VectorXd::Constant(2, -1.0)), "place: B",
-                 "wrong number of rows");
+  // observer_gain and place: Validation.PlaceAndObserverGainNameTheFaultyArgument in
+  // place_observer_test.cpp (the translation unit that already instantiates place).
   EXPECT_INVALID(dmpc::OdeIntegrator<double>(0), "OdeIntegrator", "state dimension");
   auto rhs = [](const auto& x, const auto&) { return (-x).eval(); };
   EXPECT_INVALID(dmpc::simulate(rhs, VectorXd::Ones(1), MatrixXd::Zero(1, 3), -0.1), "simulate: h",

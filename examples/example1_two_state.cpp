@@ -49,8 +49,16 @@ void run(const std::string& out, const std::string& name, dmpc::Horizon steps, d
 }  // namespace
 
 int main(int argc, char** argv) {
-  example::Cli cli(argc, argv);
-  const std::string out = cli.value("--out", ".");
+  example::Cli cli(
+      argc, argv, "example1_two_state",
+      "Example 1 of the reference text: x[k+1] = [1 -1; 1 -1] x + [2; 1] u, y = [1 0] x, Np = 2, Q "
+      "= R = I_2, -3 <= u <= 5, -2 <= du <= 1; prints W, Z and the stacked A, b, then 20 "
+      "closed-loop steps per case. Columns k,t,u1,y1,x1,x2,active (active constraint rows).",
+      {{"first", "limits on the first components of U and dU (eq. (22)), unit step"},
+       {"all", "limits on every component (eqs. (16), (21)), unit step"},
+       {"first_r10", "as first, reference r = 10 (the limits become active)"},
+       {"all_r10", "as all, reference r = 10"}});
+  const std::string out = cli.out_dir();
   cli.finish();
 
   const auto model = plant();

@@ -106,10 +106,20 @@ void lagrangian(const Model& model, const std::string& out, const std::string& n
 }  // namespace
 
 int main(int argc, char** argv) {
-  example::Cli cli(argc, argv);
-  const std::string out = cli.value("--out", ".");
-  const int iters = int(cli.number("--iters", 200));
-  const bool warm = cli.flag("--warm");
+  example::Cli cli(
+      argc, argv, "example2_wang",
+      "Example 2 of the reference text: Wang's plant (24), h = 0.1, Np = 3, Q = I_3, R = 0.01 I_3, "
+      "unit step for 100 steps, -0.3 <= u <= 0.5. Columns k,t,u1,y1,x1,x2; the lagrangian_* cases "
+      "add uerr (|U - U_exact|inf) and viol (max(AU - b)+).",
+      {{"unconstrained", "eq. (12)"},
+       {"first", "limits on the first component of U, exact QP solver"},
+       {"all", "limits on every component of U, exact QP solver"},
+       {"lagrangian_first", "first with the text's first-order Lagrangian iteration"},
+       {"lagrangian_all", "all with the text's first-order Lagrangian iteration"}});
+  const std::string out = cli.out_dir();
+  const int iters = cli.integer(
+      "--iters", 200, "N", "iterations per step of the text's first-order Lagrangian iteration", 0);
+  const bool warm = cli.flag("--warm", "warm-start that iteration from the previous step");
   cli.finish();
 
   const example::WangPlant plant;

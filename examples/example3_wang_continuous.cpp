@@ -13,8 +13,13 @@
 #include "wang_plant.hpp"
 
 int main(int argc, char** argv) {
-  example::Cli cli(argc, argv);
-  const std::string out = cli.value("--out", ".");
+  example::Cli cli(argc, argv, "example3_wang_continuous",
+                   "Example 3 of the reference text: the discrete MPC of Example 2 (case first) "
+                   "driving the continuous plant (24) through a zero-order hold, integrated with "
+                   "RK4 (20 steps per sample). Columns k,t,u1,y1,x1,x2.",
+                   {{"first", "the samples: x(kh), y(kh) and the input held on [kh, (k+1)h)"},
+                    {"fine", "the continuous response between samples, 20 points per sample"}});
+  const std::string out = cli.out_dir();
   cli.finish();
 
   const example::WangPlant plant;

@@ -164,12 +164,22 @@ std::pair<Stats, std::vector<double>> run(
 }  // namespace
 
 int main(int argc, char** argv) {
-  example::Cli cli(argc, argv);
-  const std::string out = cli.value("--out", ".");
-  const double tf = cli.number("--tf", 20);
-  const std::string integ = cli.value("--integrator", "euler");
+  example::Cli cli(
+      argc, argv, "example4_robot",
+      "Example 4 of the reference text: MPC of the nonlinear theta-r robot, designed on its "
+      "linearisation, augmented du form, h = 0.05, Np = 25, from theta = -45 deg, r = 0.2 to theta "
+      "= 45 deg, r = 2. Columns k,t,u1,u2,y1,y2,x1..x4; the observer cases add xhat1..xhat4.",
+      {{"unconstrained", "eq. (12) on the augmented model"},
+       {"constrained", "1 <= r <= 2, the text's first-order Lagrangian iteration (200 per step)"},
+       {"constrained_exact", "the same limits, soft, exact QP solver"},
+       {"observer", "Figure 4's controller-observer compensator, the text's iteration"},
+       {"observer_exact", "the compensator with the exact solver and an online back-off"}});
+  const std::string out = cli.out_dir();
+  const double tf = cli.number("--tf", 20, "SECONDS", "simulated time", 0);
+  const std::string integ =
+      cli.choice("--integrator", {"euler", "rk4"},
+                 "the plant's integrator: euler as the text, or rk4 (accurate)");
   cli.finish();
-  example::expect(integ == "euler" || integ == "rk4", "--integrator must be euler or rk4");
   const auto method = integ == "rk4" ? dmpc::Integration::rk4 : dmpc::Integration::euler;
 
   // Equilibrium and linearisation.

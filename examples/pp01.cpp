@@ -8,8 +8,13 @@
 #include "example_support.hpp"
 
 int main(int argc, char** argv) {
-  example::Cli cli(argc, argv);
-  const std::string out = cli.value("--out", ".");
+  example::Cli cli(
+      argc, argv, "pp01",
+      "PP1 / SPP1 of the reference text (practice problem 1 and its MATLAB solution): the scalar "
+      "plant x[k+1] = x[k] + u[k], x[0] = 10, Np = 2, J = 1/2 sum(x(k+i|k)^2 + u[k+i-1]^2), solved "
+      "by eq. (11): prints the open-loop plan U = (u[0], u[1]) = (-6, -2) at k = 0, K_r and K_x.",
+      {{"", "the closed loop u[k] = -K_x x[k] for k = 0..10, columns k,t,u1,y1,x1"}});
+  const std::string out = cli.out_dir();
   cli.finish();
 
   using Scalar1 = Eigen::Matrix<double, 1, 1>;

@@ -7,8 +7,14 @@
 #include "example_support.hpp"
 
 int main(int argc, char** argv) {
-  example::Cli cli(argc, argv);
-  const std::string out = cli.value("--out", ".");
+  example::Cli cli(
+      argc, argv, "pp02",
+      "PP2 / SPP2 (practice problem 2 and its MATLAB solution): Phi = [1 -1; 1 1], Gamma = [1; "
+      "0.5], C = I, x[0] = [10; 10], Np = 3, Q = I_3 (x) diag(1, 2), R = 0.1 I, target 0: prints "
+      "W, Z, K_r, K_x and the closed-loop eigenvalues.",
+      {{"",
+        "the closed-loop states for k = 0..6 (the text's Figure 7), columns k,t,u1,y1,y2,x1,x2"}});
+  const std::string out = cli.out_dir();
   cli.finish();
 
   Eigen::Matrix2d Phi;

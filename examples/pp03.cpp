@@ -11,8 +11,15 @@
 #include "example_support.hpp"
 
 int main(int argc, char** argv) {
-  example::Cli cli(argc, argv);
-  const std::string out = cli.value("--out", ".");
+  example::Cli cli(
+      argc, argv, "pp03",
+      "PP3 / SPP3 (practice problem 3 and its MATLAB solution): constraint stacking with the state "
+      "limit x1 <= 5 through an auxiliary output (eq. (29)): prints W, Z, W_z, Z_z and the stacked "
+      "A U <= b0 + B_x x, solves the QP at x = 0 and x = [1; 2; 3] (hard: infeasible; soft).",
+      {{"",
+        "20 closed-loop steps from x = [1; 2; 3] with the soft state limit, columns "
+        "k,t,u1,y1,y2,x1,x2,x3,active,slack"}});
+  const std::string out = cli.out_dir();
   cli.finish();
 
   Eigen::Matrix3d Phi;

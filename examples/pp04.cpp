@@ -53,8 +53,13 @@ Kkt30 kkt30(const Eigen::Vector2d& x, const Eigen::Vector3d& mu) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  example::Cli cli(argc, argv);
-  const std::string out = cli.value("--out", ".");
+  example::Cli cli(
+      argc, argv, "pp04",
+      "PP4 / SPP4 (practice problem 4 and its MATLAB solution): min -x1 x2 s.t. x1^2 + x2^2 <= 1, "
+      "x >= 0, solved by SqpSolver (exact Hessian) from [1; 1]; every KKT condition of eq. (30) is "
+      "checked at the analytic and at the numerical answer.",
+      {{"", "the SQP iterates, columns k,t,x1,x2,mu1,mu2,mu3,f,kkt,step"}});
+  const std::string out = cli.out_dir();
   cli.finish();
 
   auto f = [](const auto& x) -> typename std::decay_t<decltype(x)>::Scalar { return -x(0) * x(1); };

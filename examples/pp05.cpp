@@ -22,8 +22,13 @@
 #include "example_support.hpp"
 
 int main(int argc, char** argv) {
-  example::Cli cli(argc, argv);
-  const std::string out = cli.value("--out", ".");
+  example::Cli cli(
+      argc, argv, "pp05",
+      "PP5 / SPP5 (practice problem 5 and its MATLAB solution): min |x - [2; 3; 4]|^2 s.t. |x|^2 "
+      "<= 1, 4x1 + x2 + 2x3 = 2, solved by SqpSolver (AutoDiff, BFGS) from x = 0; the KKT "
+      "conditions (33) at the optimum, compared with an independent closed form.",
+      {{"", "the SQP iterates, columns k,t,x1,x2,x3,mu,lambda,f,g,h,kkt"}});
+  const std::string out = cli.out_dir();
   cli.finish();
 
   auto f = [](const auto& x) -> typename std::decay_t<decltype(x)>::Scalar {

@@ -79,8 +79,15 @@ struct Iterate {
 }  // namespace
 
 int main(int argc, char** argv) {
-  example::Cli cli(argc, argv);
-  const std::string out = cli.value("--out", ".");
+  example::Cli cli(
+      argc, argv, "pp06",
+      "PP6 / SPP6 (practice problem 6 and its MATLAB solution): the text's first-order Lagrangian "
+      "algorithm on PP4, run exactly as SPP6's MATLAB program, then for 20000 iterations, and why "
+      "it does not converge (Jacobian at the KKT point, periodic orbit, false stop).",
+      {{"",
+        "columns k,t,x1,x2,mu1,mu2,mu3,dist,kkt,run; run = 1: SPP6's program, every iterate; run = "
+        "2: 20000 iterations, every 100th"}});
+  const std::string out = cli.out_dir();
   cli.finish();
 
   const dmpc::Nlp<double> nlp = pp4();

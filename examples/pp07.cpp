@@ -11,8 +11,13 @@
 #include "example_support.hpp"
 
 int main(int argc, char** argv) {
-  example::Cli cli(argc, argv);
-  const std::string out = cli.value("--out", ".");
+  example::Cli cli(
+      argc, argv, "pp07",
+      "PP7 / SPP7 (practice problem 7 and its MATLAB solution, quadprog): min 1/2 x'Hx + f'x s.t. "
+      "x1 + x2 = 1, x >= 0, H = [4 1; 1 2], for f = [1; 1] (SPP7) and f = [1; 2] (PP7), with the "
+      "exact solver and the text's first-order Lagrangian iteration.",
+      {{"", "the Lagrangian iterates for SPP7's problem, columns k,t,x1,x2,mu1,mu2,lambda"}});
+  const std::string out = cli.out_dir();
   cli.finish();
 
   Eigen::Matrix2d H;

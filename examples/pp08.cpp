@@ -23,8 +23,12 @@
 #include "example_support.hpp"
 
 int main(int argc, char** argv) {
-  example::Cli cli(argc, argv);
-  const std::string out = cli.value("--out", ".");
+  example::Cli cli(
+      argc, argv, "pp08",
+      "PP8 / SPP8 (practice problem 8 and its MATLAB solution, fmincon): PP4 solved by SqpSolver "
+      "with AutoDiff derivatives and damped BFGS from SPP8's start [0.1; 0.2].",
+      {{"", "the SQP iterates, columns k,t,x1,x2,mu1,mu2,mu3,f,violation,kkt,step"}});
+  const std::string out = cli.out_dir();
   cli.finish();
 
   // objectfun.m and nonlconstr.m.

@@ -13,8 +13,13 @@
 #include "example_support.hpp"
 
 int main(int argc, char** argv) {
-  example::Cli cli(argc, argv);
-  const std::string out = cli.value("--out", ".");
+  example::Cli cli(
+      argc, argv, "pp09",
+      "PP9 / SPP9 (practice problem 9 and its MATLAB solution): a strictly convex QP has one "
+      "minimiser; a random one (6 variables, 12 inequality rows, 1 equality) solved from 50 starts "
+      "by the exact solver and by the text's first-order Lagrangian iteration.",
+      {{"", "one row per start, columns k,t,x1..x6,dist_exact,dist_lagrangian"}});
+  const std::string out = cli.out_dir();
   cli.finish();
 
   const int n = 6, m = 12, starts = 50;

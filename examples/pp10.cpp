@@ -9,8 +9,12 @@
 #include "wang_plant.hpp"
 
 int main(int argc, char** argv) {
-  example::Cli cli(argc, argv);
-  const std::string out = cli.value("--out", ".");
+  example::Cli cli(
+      argc, argv, "pp10",
+      "PP10 / SPP10 (practice problem 10 and its MATLAB solution): the control-horizon law (36) "
+      "with Np = 10, Nu = 3 on Example 2's plant (24), h = 0.1, Q = I, R = 0.01 I, unit step.",
+      {{"", "100 closed-loop steps, columns k,t,u1,y1,x1,x2"}});
+  const std::string out = cli.out_dir();
   cli.finish();
 
   const example::WangPlant plant;

@@ -123,7 +123,8 @@ class Controller {
   template <typename DQ, typename DR>
   Controller(const Builder& constraints, const Eigen::MatrixBase<DQ>& Q,
              const Eigen::MatrixBase<DR>& R, const SolverSettings& settings = SolverSettings())
-      : Controller(constraints, Matrix(Q), Matrix(R), settings, Weights{}) {}
+      : Controller(constraints, detail::dynamic_copy(Q), detail::dynamic_copy(R), settings,
+                   Weights{}) {}
 
  private:
   struct Weights {};  // selects the constructor below: one instantiation whatever Q's, R's types

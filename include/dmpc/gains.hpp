@@ -31,7 +31,7 @@ StabilityReport<typename Derived::Scalar, Derived::RowsAtCompileTime> stability_
   using Scalar = typename Derived::Scalar;
   StabilityReport<Scalar, Derived::RowsAtCompileTime> rep;
   rep.closed_loop = A_cl;
-  rep.eigenvalues = detail::general_eigenvalues<Scalar>(MatrixX<Scalar>(A_cl));
+  rep.eigenvalues = detail::general_eigenvalues<Scalar>(detail::dynamic_copy(A_cl));
   rep.spectral_radius =
       rep.eigenvalues.size() > 0 ? rep.eigenvalues.cwiseAbs().maxCoeff() : Scalar(0);
   return rep;
@@ -119,7 +119,8 @@ class UnconstrainedMpc {
   template <typename DQ, typename DR>
   UnconstrainedMpc(const Model& model, Index Np, Index Nu, const Eigen::MatrixBase<DQ>& Q,
                    const Eigen::MatrixBase<DR>& R)
-      : UnconstrainedMpc(model, Np, Nu, Matrix(Q), Matrix(R), Weights{}) {}
+      : UnconstrainedMpc(model, Np, Nu, detail::dynamic_copy(Q), detail::dynamic_copy(R),
+                         Weights{}) {}
 
   /// Nu = Np (eqs. (11)–(12)).
   template <typename DQ, typename DR>

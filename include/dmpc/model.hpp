@@ -134,7 +134,7 @@ ZohDiscretisation<typename DA::Scalar, DA::RowsAtCompileTime, DB::ColsAtCompileT
                   detail::cat("c2d: h: sampling time must be finite and > 0, got ", h));
   const Index n = A.rows(), m = B.cols();
   const MatrixX<Scalar> E =
-      detail::zoh_exponential<Scalar>(MatrixX<Scalar>(A), MatrixX<Scalar>(B), h);
+      detail::zoh_exponential<Scalar>(detail::dynamic_copy(A), detail::dynamic_copy(B), h);
   ZohDiscretisation<Scalar, N, M> d;
   d.Phi = E.topLeftCorner(n, n);
   d.Gamma = E.topRightCorner(n, m);

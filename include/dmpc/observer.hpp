@@ -179,7 +179,7 @@ class ObserverCore {
     G_ = B;
     E_ = A;
     E_.noalias() -= L_ * C;
-    eig_ = detail::general_eigenvalues<Scalar>(MatrixX<Scalar>(E_));
+    eig_ = detail::general_eigenvalues<Scalar>(detail::dynamic_copy(E_));
     z_.setZero(n);
     zprev_.setZero(n);
     ue_.setZero(m);

@@ -93,7 +93,9 @@ Prediction<Scalar, N> predict_map(const DiscreteModel<Scalar, N, M, P>& model,
   pr.Nu = Nu;
   pr.q = q;
   MatrixX<Scalar> W;
-  detail::predict_map_impl<Scalar>(model.Phi(), model.Gamma(), c_out, Np, Nu, W, pr.Z);
+  detail::predict_map_impl<Scalar>(detail::dynamic_copy(model.Phi()),
+                                   detail::dynamic_copy(model.Gamma()), detail::dynamic_copy(c_out),
+                                   Np, Nu, W, pr.Z);
   pr.W = W;
   return pr;
 }

@@ -18,7 +18,7 @@ template <typename Derived>
 typename Derived::Scalar smallest_eigenvalue(const Eigen::MatrixBase<Derived>& S) {
   using Scalar = typename Derived::Scalar;
   if (S.rows() == 0) return Scalar(0);
-  return detail::symmetric_eigenvalues<Scalar>(MatrixX<Scalar>(S))(0);
+  return detail::symmetric_eigenvalues<Scalar>(detail::dynamic_copy(S))(0);
 }
 
 namespace detail {
@@ -57,7 +57,7 @@ MatrixX<typename Derived::Scalar> stack_weight(const Eigen::MatrixBase<Derived>&
                                                Index count, const std::string& name,
                                                bool positive_definite) {
   using Scalar = typename Derived::Scalar;
-  return detail::stack_weight_impl<Scalar>(MatrixX<Scalar>(W), block, count, name,
+  return detail::stack_weight_impl<Scalar>(detail::dynamic_copy(W), block, count, name,
                                            positive_definite);
 }
 

@@ -23,6 +23,20 @@
 namespace dmpc {
 namespace detail {
 
+/// \brief A run-time sized copy of any matrix expression, coefficient by coefficient.
+///
+/// Used where a fixed-size argument (often 1 x 1: one input, one output) enters a run-time sized
+/// core. Eigen's vectorised copy would do as well, but g++ 12 at -O3 then reports a false
+/// -Warray-bounds for the 16-byte packet load it can prove unreachable only at run time; a plain
+/// loop is also cheaper to instantiate per expression type.
+template <typename Derived>
+MatrixX<typename Derived::Scalar> dynamic_copy(const Eigen::MatrixBase<Derived>& M) {
+  MatrixX<typename Derived::Scalar> R(M.rows(), M.cols());
+  for (Index j = 0; j < M.cols(); ++j)
+    for (Index i = 0; i < M.rows(); ++i) R(i, j) = M(i, j);
+  return R;
+}
+
 /// \name Vector kernels on raw column-major storage
 /// The solvers' O(n²) inner loops go through these few functions, so that each translation unit
 /// instantiates Eigen's matrix–vector and dot-product kernels once per scalar type instead of

@@ -101,14 +101,15 @@ class DualActiveSetSolver {
   template <typename DH, typename DA, typename DE>
   DualActiveSetSolver(const Eigen::MatrixBase<DH>& H, const Eigen::MatrixBase<DA>& A,
                       const Eigen::MatrixBase<DE>& A_eq, const Settings& settings = Settings()) {
-    init(Matrix(H), Matrix(A), Matrix(A_eq), settings);  // one instantiation of init
+    init(detail::dynamic_copy(H), detail::dynamic_copy(A), detail::dynamic_copy(A_eq),
+         settings);  // one instantiation of init
   }
 
   /// Builds the solver for a QP without equality constraints (see the main constructor).
   template <typename DH, typename DA>
   DualActiveSetSolver(const Eigen::MatrixBase<DH>& H, const Eigen::MatrixBase<DA>& A,
                       const Settings& settings = Settings()) {
-    init(Matrix(H), Matrix(A), Matrix(0, H.cols()), settings);
+    init(detail::dynamic_copy(H), detail::dynamic_copy(A), Matrix(0, H.cols()), settings);
   }
 
   /// \brief Solves the QP for new data f (n), b (m; entries may be +inf: row ignored) and

@@ -77,6 +77,7 @@
 #include <vector>
 
 #include "dmpc/detail/check.hpp"
+#include "dmpc/detail/linalg.hpp"
 #include "dmpc/qp/status.hpp"
 
 namespace dmpc {
@@ -131,14 +132,15 @@ class DualGradientSolver {
   template <typename DH, typename DA, typename DE>
   DualGradientSolver(const Eigen::MatrixBase<DH>& H, const Eigen::MatrixBase<DA>& A,
                      const Eigen::MatrixBase<DE>& A_eq, const Settings& settings = Settings()) {
-    init(Matrix(H), Matrix(A), Matrix(A_eq), settings);  // one instantiation of init
+    init(detail::dynamic_copy(H), detail::dynamic_copy(A), detail::dynamic_copy(A_eq),
+         settings);  // one instantiation of init
   }
 
   /// Builds the solver for a QP without equality constraints (see the main constructor).
   template <typename DH, typename DA>
   DualGradientSolver(const Eigen::MatrixBase<DH>& H, const Eigen::MatrixBase<DA>& A,
                      const Settings& settings = Settings()) {
-    init(Matrix(H), Matrix(A), Matrix(0, H.cols()), settings);
+    init(detail::dynamic_copy(H), detail::dynamic_copy(A), Matrix(0, H.cols()), settings);
   }
 
   /// \brief Runs GPAD (Algorithm 1 of the file comment) for f (n), b (m; +inf entries: row

@@ -68,6 +68,7 @@
 #include <string>
 
 #include "dmpc/detail/check.hpp"
+#include "dmpc/detail/linalg.hpp"
 #include "dmpc/qp/kkt.hpp"
 #include "dmpc/qp/status.hpp"
 
@@ -132,14 +133,15 @@ class LagrangianSolver {
   template <typename DH, typename DA, typename DE>
   LagrangianSolver(const Eigen::MatrixBase<DH>& H, const Eigen::MatrixBase<DA>& A,
                    const Eigen::MatrixBase<DE>& A_eq, const Settings& settings = Settings()) {
-    init(Matrix(H), Matrix(A), Matrix(A_eq), settings);  // one instantiation of init
+    init(detail::dynamic_copy(H), detail::dynamic_copy(A), detail::dynamic_copy(A_eq),
+         settings);  // one instantiation of init
   }
 
   /// Solver for a QP without equality constraints.
   template <typename DH, typename DA>
   LagrangianSolver(const Eigen::MatrixBase<DH>& H, const Eigen::MatrixBase<DA>& A,
                    const Settings& settings = Settings()) {
-    init(Matrix(H), Matrix(A), Matrix(0, H.cols()), settings);
+    init(detail::dynamic_copy(H), detail::dynamic_copy(A), Matrix(0, H.cols()), settings);
   }
 
   /// \brief lambda_min(H), lambda_max(H) and lambda_max(C H^{-1} C'), C = [A; A_eq] (O(n^3)).

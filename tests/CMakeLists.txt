@@ -69,14 +69,29 @@ foreach(_cxx IN ITEMS ${DMPC_GXX} ${DMPC_CLANGXX})
     list(APPEND _consumer_compilers ${_cxx})
   endif()
 endforeach()
-add_test(NAME consumer.warnings
-         COMMAND ${CMAKE_COMMAND} "-DCOMPILERS=${_consumer_compilers}"
-                 -DINCLUDE=${PROJECT_SOURCE_DIR}/include
-                 -DEIGEN=$<TARGET_PROPERTY:Eigen3::Eigen,INTERFACE_INCLUDE_DIRECTORIES>
-                 -DSOURCE=${CMAKE_CURRENT_SOURCE_DIR}/consumer/consumer.cpp
-                 -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer
-                 -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/check.cmake)
-set_tests_properties(consumer.warnings PROPERTIES TIMEOUT 900)
+# One test per compiler and standard, so that ctest runs them beside the others; the first is
+# a full -O1 build that is also run, the others stop after the front end.
+set(_consumer_mode build)
+foreach(_cxx IN LISTS _consumer_compilers)
+  get_filename_component(_cxx_real ${_cxx} REALPATH)
+  get_filename_component(_cxx_name ${_cxx_real} NAME)
+  if(_cxx_name MATCHES "clang")
+    set(_cxx_name clang)
+  elseif(_cxx_name MATCHES "g\\+\\+")
+    set(_cxx_name gcc)
+  endif()
+  foreach(_std 17 20)
+    add_test(NAME consumer.warnings.${_cxx_name}_cxx${_std}
+             COMMAND ${CMAKE_COMMAND} -DCXX=${_cxx} -DSTD=${_std} -DMODE=${_consumer_mode}
+                     -DINCLUDE=${PROJECT_SOURCE_DIR}/include
+                     -DEIGEN=$<TARGET_PROPERTY:Eigen3::Eigen,INTERFACE_INCLUDE_DIRECTORIES>
+                     -DSOURCE=${CMAKE_CURRENT_SOURCE_DIR}/consumer/consumer.cpp
+                     -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer_${_cxx_name}_${_std}
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/check.cmake)
+    set_tests_properties(consumer.warnings.${_cxx_name}_cxx${_std} PROPERTIES TIMEOUT 900)
+    set(_consumer_mode syntax)
+  endforeach()
+endforeach()
 
 # Compile-cost probes (tools/compile_cost): they must keep compiling; their cost is measured by
 # tools/compile_cost/measure.sh, not here.

@@ -65,7 +65,7 @@ Eigen::Matrix<typename DA::Scalar, DA::RowsAtCompileTime, DC::RowsAtCompileTime>
   names.rank = "rank(C)";
   names.part = "observable";
   const MatrixX<Scalar> At = A.transpose(), Ct = C.transpose();
-  return detail::place_impl<Scalar>(At, Ct, p, options, names).K.transpose();
+  return detail::place_in_double<Scalar>(At, Ct, p, options, names).K.transpose();
 }
 
 /// observer_gain() with the poles as a list, e.g. `observer_gain(A, C, {{-7, 1}, {-7, -1}, ...})`.

@@ -445,6 +445,54 @@ PlaceResult<Scalar> place_impl(const MatrixX<Scalar>& A, const MatrixX<Scalar>& 
   return res;
 }
 
+/// ControllabilityReport in another scalar type.
+template <typename To, typename From>
+ControllabilityReport<To> cast_report(const ControllabilityReport<From>& r) {
+  ControllabilityReport<To> out;
+  out.states = r.states;
+  out.controllable_states = r.controllable_states;
+  out.input_rank = r.input_rank;
+  out.uncontrollable_modes = r.uncontrollable_modes.template cast<std::complex<To>>();
+  out.tolerance_B = static_cast<To>(r.tolerance_B);
+  out.tolerance_A = static_cast<To>(r.tolerance_A);
+  return out;
+}
+
+/// place_impl for any Scalar: float (or another real type) is computed in double and the result
+/// rounded — more accurate than the same steps in float, and the eigenstructure code is
+/// instantiated once, for double, whatever the user's Scalar (it dominates compile time).
+template <typename Scalar>
+PlaceResult<Scalar> place_in_double(const MatrixX<Scalar>& A, const MatrixX<Scalar>& B,
+                                    const VectorX<std::complex<Scalar>>& poles,
+                                    const PlaceOptions& opt, const PlaceNames& names) {
+  if constexpr (std::is_same<Scalar, double>::value) {
+    return place_impl<double>(A, B, poles, opt, names);
+  } else {
+    const PlaceResult<double> r =
+        place_impl<double>(A.template cast<double>(), B.template cast<double>(),
+                           poles.template cast<std::complex<double>>(), opt, names);
+    PlaceResult<Scalar> out;
+    out.K = r.K.template cast<Scalar>();
+    out.X = r.X.template cast<Scalar>();
+    out.Lambda = r.Lambda.template cast<Scalar>();
+    out.condition = static_cast<Scalar>(r.condition);
+    out.sweeps = r.sweeps;
+    out.controllability = cast_report<Scalar>(r.controllability);
+    return out;
+  }
+}
+
+/// Controllability report, computed in double for every Scalar (see place_in_double).
+template <typename Scalar>
+ControllabilityReport<Scalar> report_in_double(const MatrixX<Scalar>& A, const MatrixX<Scalar>& B) {
+  if constexpr (std::is_same<Scalar, double>::value) {
+    return report_of(staircase<double>(A, B));
+  } else {
+    return cast_report<Scalar>(
+        report_of(staircase<double>(A.template cast<double>(), B.template cast<double>())));
+  }
+}
+
 /// Poles of any real or complex Eigen vector expression as a complex column vector.
 template <typename Scalar, typename DP>
 VectorX<std::complex<Scalar>> complex_poles(const Eigen::MatrixBase<DP>& poles, Index n,
@@ -481,7 +529,7 @@ ControllabilityReport<typename DA::Scalar> controllability(const Eigen::MatrixBa
   using Scalar = typename DA::Scalar;
   static_assert(std::is_same<Scalar, typename DB::Scalar>::value, "A and B: same Scalar");
   detail::check_pair<Scalar>(A, B, "controllability");
-  return detail::report_of(detail::staircase<Scalar>(A, B));
+  return detail::report_in_double<Scalar>(A, B);
 }
 
 /// \brief True if (A, B) is controllable (staircase reaches all n states; equivalently the PBH
@@ -510,7 +558,7 @@ PlaceResult<typename DA::Scalar> place_detailed(const Eigen::MatrixBase<DA>& A,
   static_assert(std::is_same<Scalar, typename DB::Scalar>::value, "place: A and B: same Scalar");
   detail::check_pair<Scalar>(A, B, "place");
   const VectorX<std::complex<Scalar>> p = detail::complex_poles<Scalar>(poles, A.rows(), "place");
-  return detail::place_impl<Scalar>(A, B, p, options, detail::PlaceNames());
+  return detail::place_in_double<Scalar>(A, B, p, options, detail::PlaceNames());
 }
 
 /// \brief K (m x n) with eig(A - B K) = poles, like MATLAB's place(A, B, p), for any number of

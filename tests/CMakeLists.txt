@@ -20,6 +20,13 @@ set(DMPC_SHARED_DIR "${_shared}" CACHE PATH "Folder holding bench/qp-sequences (
 
 dmpc_add_gtest(foundation_test foundation_test.cpp)
 dmpc_add_gtest(qp_test qp_test.cpp)
+# QPs found by an independent battery (copied from ../shared/reliability: shared/ is optional).
+target_compile_definitions(qp_test PRIVATE DMPC_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+# The reliability battery (Battery.* in qp_test) at 20 times its default size: a separate,
+# labelled run (`ctest -L battery`), left out of the default and sanitizer presets.
+add_test(NAME qp.battery_large COMMAND qp_test --gtest_filter=Battery.*)
+set_tests_properties(qp.battery_large PROPERTIES ENVIRONMENT "DMPC_BATTERY_SCALE=20"
+                                                 LABELS battery TIMEOUT 1800)
 dmpc_add_gtest(controller_test controller_test.cpp)
 dmpc_add_gtest(nonlinear_test nonlinear_test.cpp)
 dmpc_add_gtest(place_observer_test place_observer_test.cpp)
@@ -116,3 +123,4 @@ add_test(NAME package.add_subdirectory
                  -DWORK=${CMAKE_CURRENT_BINARY_DIR}/package_subdir
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/package/run.cmake)
 set_tests_properties(package.find_package package.add_subdirectory PROPERTIES TIMEOUT 600)
+

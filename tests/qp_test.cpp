@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <limits>
@@ -133,9 +134,10 @@ dmpc::KktResiduals<double> rel_kkt(const Qp& q, const Solver& s) {
 }
 
 std::string describe(const dmpc::KktResiduals<double>& k) {
-  return "stat " + std::to_string(k.stationarity) + " prim " +
-         std::to_string(k.primal_infeasibility) + " dual " + std::to_string(k.dual_infeasibility) +
-         " comp " + std::to_string(k.complementarity);
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "stat %.2e prim %.2e dual %.2e comp %.2e", k.stationarity,
+                k.primal_infeasibility, k.dual_infeasibility, k.complementarity);
+  return buf;
 }
 
 double inf_norm(const Vec& v) {
@@ -560,17 +562,37 @@ TEST(DualActiveSet, InfeasibleSpecialCases) {
   beq << 3;
   Vec b1 = Vec::Ones(2);
   EXPECT_EQ(Solver(H, Mat(Mat::Identity(2, 2)), Aeq).solve(f, b1, beq), QpStatus::infeasible);
-  // Linearly dependent equalities (even consistent ones) are reported, never NaN.
+  // Linearly dependent equalities: implied by the others when b_eq is consistent (solved, the
+  // dependent row's multiplier 0), infeasible with a certificate otherwise; never NaN.
   Mat Aeq2(2, 2);
   Aeq2 << 1, 1, 2, 2;
   Vec beq2(2);
   beq2 << 1, 2;
   Solver sd(H, A, Aeq2);
+  EXPECT_TRUE(sd.equalities_dependent());
+  ASSERT_EQ(sd.solve(f, b1, beq2), QpStatus::optimal);
+  EXPECT_NEAR(sd.solution().sum(), 1.0, 1e-12);
+  EXPECT_LE(dmpc::kkt_residuals_relative(H, f, A, b1, Aeq2, beq2, sd.solution(), sd.multipliers(),
+                                         sd.eq_multipliers())
+                .max(),
+            1e-12);
+  beq2 << 1, 2.5;  // 2 (x1 + x2) = 2.5 contradicts x1 + x2 = 1
   EXPECT_EQ(sd.solve(f, b1, beq2), QpStatus::infeasible);
   EXPECT_TRUE(sd.solution().allFinite());
+  EXPECT_TRUE(dmpc::farkas_residuals(A, b1, Aeq2, beq2, sd.infeasibility_certificate(),
+                                     sd.eq_infeasibility_certificate())
+                  .certifies(1e-9));
   Mat Aeq3(3, 2);  // more equalities than variables
   Aeq3 << 1, 0, 0, 1, 1, 1;
-  EXPECT_EQ(Solver(H, Mat(0, 2), Aeq3).solve(f, Vec(0), Vec::Ones(3)), QpStatus::infeasible);
+  Solver s3(H, Mat(0, 2), Aeq3);
+  EXPECT_EQ(s3.solve(f, Vec(0), Vec::Ones(3)), QpStatus::infeasible);  // 1 + 1 != 1
+  EXPECT_TRUE(dmpc::farkas_residuals(Mat(0, 2), Vec(0), Aeq3, Vec::Ones(3),
+                                     s3.infeasibility_certificate(),
+                                     s3.eq_infeasibility_certificate())
+                  .certifies(1e-9));
+  const Vec beq3 = (Vec(3) << 1, 1, 2).finished();  // consistent: x = (1, 1)
+  ASSERT_EQ(s3.solve(f, Vec(0), beq3), QpStatus::optimal);
+  EXPECT_NEAR((s3.solution() - Vec::Ones(2)).norm(), 0.0, 1e-12);
 }
 
 TEST(DualActiveSet, IterationBudget) {
@@ -1091,3 +1113,444 @@ TEST(BenchSequences, P3Masses) {
 }
 
 }  // namespace
+
+namespace {
+
+// The rounding-level term of the solver's row tolerance, 16 eps |b|inf, in units of
+// primal_tolerance (1e-10).
+double bfloor(const Qp& q) {
+  double bmax = 0;
+  for (Eigen::Index i = 0; i < q.b.size(); ++i)
+    if (std::isfinite(q.b(i))) bmax = std::max(bmax, std::abs(q.b(i)));
+  return 16 * std::numeric_limits<double>::epsilon() * bmax / 1e-10;
+}
+
+// --- reliability battery (issue: statuses that are always true) ----------------------------
+// Random strictly convex QPs by family, each solved cold and then warm after a perturbation.
+// A status is checked against what is known by construction and by independent evaluation:
+// `optimal` must meet relative KKT <= 1e-9 (cond(H) <= 1e8; the figure above is reported) and
+// every row within the solver's relative primal tolerance; `infeasible` must come with a
+// certificate that farkas_residuals() accepts, and only for problems built infeasible;
+// `max_iterations`/`inaccurate` only where the KKT conditions are not met.
+// DMPC_BATTERY_SCALE multiplies the number of problems (the labelled ctest run `qp.battery_large`).
+
+enum class Family {
+  plain,
+  degenerate,
+  duplicated,
+  scaled_parallel,
+  equality_as_two,
+  nearly_parallel,
+  row_scaling,
+  eq_mix,
+  thin_slab,
+  mpc_like,
+  infeasible
+};
+
+const char* family_name(Family f) {
+  switch (f) {
+    case Family::plain:
+      return "plain";
+    case Family::degenerate:
+      return "degenerate";
+    case Family::duplicated:
+      return "duplicated";
+    case Family::scaled_parallel:
+      return "scaled_parallel";
+    case Family::equality_as_two:
+      return "equality_as_two";
+    case Family::nearly_parallel:
+      return "nearly_parallel";
+    case Family::row_scaling:
+      return "row_scaling";
+    case Family::eq_mix:
+      return "eq_mix";
+    case Family::thin_slab:
+      return "thin_slab";
+    case Family::mpc_like:
+      return "mpc_like";
+    case Family::infeasible:
+      return "infeasible";
+  }
+  return "?";
+}
+
+struct BatteryQp {
+  Qp qp;
+  double cond = 1;
+  bool feasible = true;
+};
+
+// Rows through a point x0 (active) and with slack, then the family's twist; f random.
+BatteryQp make_battery_qp(Rng& r, Family fam) {
+  BatteryQp out;
+  const int n = r.integer(1, 30);
+  out.cond = std::pow(10.0, r.uniform(0, 10));
+  Qp& q = out.qp;
+  q.H = r.spd(n, out.cond);
+  const double fscale = std::pow(10.0, r.uniform(-1, 3));
+  q.f = fscale * r.vector(n);
+  const Vec x0 = r.vector(n);
+  int m = r.integer(1, 3 * n + 5);
+  q.A = r.matrix(m, n);
+  q.b = q.A * x0;
+  for (int i = 0; i < m; ++i) q.b(i) += r.integer(0, 2) == 0 ? 0.0 : r.uniform(0, 2);
+  q.Aeq.resize(0, n);
+  q.beq.resize(0);
+  auto append = [&](const Eigen::RowVectorXd& a, double bi) {
+    q.A.conservativeResize(q.A.rows() + 1, Eigen::NoChange);
+    q.b.conservativeResize(q.b.size() + 1);
+    q.A.row(q.A.rows() - 1) = a;
+    q.b(q.b.size() - 1) = bi;
+  };
+  switch (fam) {
+    case Family::plain:
+      break;
+    case Family::degenerate: {  // many rows through one vertex
+      const int extra = r.integer(n, 3 * n);
+      for (int k = 0; k < extra; ++k) {
+        const Eigen::RowVectorXd a = r.matrix(1, n);
+        append(a, a.dot(x0));
+      }
+      q.f = -(q.H * x0) - fscale * q.A.bottomRows(extra).transpose() *
+                              Vec::NullaryExpr(extra, [&] { return r.uniform(0, 1); });
+      break;
+    }
+    case Family::duplicated:
+      for (int k = 0, c = r.integer(1, m); k < c; ++k) {
+        const int i = r.integer(0, int(q.A.rows()) - 1);
+        append(q.A.row(i), q.b(i));
+      }
+      break;
+    case Family::scaled_parallel:
+      for (int k = 0, c = r.integer(1, m); k < c; ++k) {
+        const int i = r.integer(0, int(q.A.rows()) - 1);
+        const double s = std::pow(10.0, r.uniform(-3, 3));
+        append(s * q.A.row(i), s * q.b(i));
+      }
+      break;
+    case Family::equality_as_two:
+      for (int k = 0, c = r.integer(1, std::max(1, n - 1)); k < c; ++k) {
+        const Eigen::RowVectorXd a = r.matrix(1, n);
+        const double s = std::pow(10.0, r.uniform(-2, 2));
+        append(a, a.dot(x0));
+        append(-s * a, -s * a.dot(x0));
+      }
+      break;
+    case Family::nearly_parallel:
+      for (int k = 0, c = r.integer(1, m); k < c; ++k) {
+        const int i = r.integer(0, int(q.A.rows()) - 1);
+        const Eigen::RowVectorXd a = q.A.row(i) + 1e-7 * r.matrix(1, n);
+        append(a, std::max(a.dot(x0), q.b(i)));
+      }
+      break;
+    case Family::row_scaling:
+      for (Eigen::Index i = 0; i < q.A.rows(); ++i) {
+        const double s = std::pow(10.0, r.uniform(-6, 6));
+        q.A.row(i) *= s;
+        q.b(i) *= s;
+      }
+      break;
+    case Family::eq_mix: {
+      const int me = r.integer(1, n);
+      q.Aeq = r.matrix(me, n);
+      q.beq = q.Aeq * x0;
+      break;
+    }
+    case Family::thin_slab:
+      for (int k = 0, c = r.integer(1, n); k < c; ++k) {
+        const Eigen::RowVectorXd a = r.matrix(1, n);
+        const double w = std::pow(10.0, r.uniform(-9, -4)) * (1 + std::abs(a.dot(x0)));
+        append(a, a.dot(x0) + w);
+        append(-a, -a.dot(x0));
+      }
+      break;
+    case Family::mpc_like: {  // bounds [-1, 1] on U plus lower-triangular rows, both sides
+      const Mat L = r.matrix(n, n).triangularView<Eigen::Lower>();
+      q.A.resize(4 * n, n);
+      q.A << Mat::Identity(n, n), -Mat::Identity(n, n), L, -L;
+      q.b.resize(4 * n);
+      q.b.head(2 * n).setOnes();
+      q.b.tail(2 * n).setConstant(r.uniform(0.5, 5));
+      q.f *= 10;
+      break;
+    }
+    case Family::infeasible: {  // y >= 0 on k rows with A'y = 0 and b'y < 0
+      out.feasible = false;
+      const int k = r.integer(2, std::min(int(q.A.rows()) + 1, n + 2));
+      Vec y(k);
+      for (int j = 0; j < k; ++j) y(j) = r.uniform(0.1, 2);
+      Eigen::RowVectorXd s = Eigen::RowVectorXd::Zero(n);
+      for (int j = 0; j + 1 < k; ++j) s += y(j) * q.A.row(j % q.A.rows());
+      append(-s / y(k - 1), 0);
+      double gap = 0;
+      for (int j = 0; j + 1 < k; ++j) gap += y(j) * q.b(j % q.A.rows());
+      // b_last y_last + gap = -delta < 0
+      q.b(q.b.size() - 1) = (-gap - r.uniform(0.01, 1) * (1 + std::abs(gap))) / y(k - 1);
+      break;
+    }
+  }
+  return out;
+}
+
+struct BatteryCount {
+  int tried = 0, optimal = 0, infeasible = 0, other = 0, other_low = 0;
+  double worst_kkt = 0, worst_kkt_above_1e8 = 0;
+};
+
+// Checks one solve; returns an empty string or what is wrong.
+std::string check_status(const BatteryQp& bq, const Solver& s, QpStatus st, BatteryCount& c) {
+  const Qp& q = bq.qp;
+  ++c.tried;
+  const auto k = rel_kkt(q, s);
+  // The solver's own primal promise, row by row (independent evaluation).
+  const double ptol = s.settings().primal_tolerance;
+  double worst_row = 0;
+  for (Eigen::Index i = 0; i < q.A.rows(); ++i) {
+    const double scale = q.A.row(i).norm() * s.solution().norm() + std::abs(q.b(i)) + bfloor(q);
+    worst_row = std::max(worst_row, (q.A.row(i).dot(s.solution()) - q.b(i)) / (ptol * scale));
+  }
+  if (st == QpStatus::optimal) {
+    ++c.optimal;
+    if (bq.cond <= 1e8)
+      c.worst_kkt = std::max(c.worst_kkt, k.max());
+    else
+      c.worst_kkt_above_1e8 = std::max(c.worst_kkt_above_1e8, k.max());
+    if (!bq.feasible) return "optimal on an infeasible QP";
+    if (worst_row > 1.0 + 1e-6) return "optimal with a row beyond the primal tolerance";
+    if (k.dual_infeasibility > 1e-9) return "optimal with a negative multiplier";
+    // Stationarity and the sign of the multipliers relative as kkt_residuals_relative; the rows
+    // (and so complementarity) by the per-row promise above, which is what rounding allows.
+    if (bq.cond <= 1e8 && std::max(k.stationarity, k.dual_infeasibility) > 1e-9)
+      return "optimal with relative KKT " + describe(k);
+    double worst_active = 0;
+    for (Eigen::Index i = 0; i < q.A.rows(); ++i) {
+      if (s.multipliers()(i) == 0.0) continue;
+      const double scale = q.A.row(i).norm() * s.solution().norm() + std::abs(q.b(i)) + bfloor(q);
+      worst_active =
+          std::max(worst_active, std::abs(q.A.row(i).dot(s.solution()) - q.b(i)) / (ptol * scale));
+    }
+    if (worst_active > 1.0 + 1e-6) return "optimal with an active row off its bound";
+    return "";
+  }
+  if (st == QpStatus::infeasible) {
+    ++c.infeasible;
+    if (bq.feasible) return "infeasible on a feasible QP";
+    const auto fr = dmpc::farkas_residuals(q.A, q.b, q.Aeq, q.beq, s.infeasibility_certificate(),
+                                           s.eq_infeasibility_certificate());
+    if (!fr.certifies(1e-9))
+      return "infeasible without a certificate: dual " + std::to_string(fr.dual) + " gap " +
+             std::to_string(fr.gap);
+    return "";
+  }
+  ++c.other;
+  if (bq.cond <= 1e8) ++c.other_low;
+  if (bq.feasible && k.max() <= 1e-12 && st == QpStatus::max_iterations)
+    return "max_iterations at a point that meets KKT";
+  // max_iterations / inaccurate on an infeasible QP claim nothing false (no KKT point exists);
+  // they are counted as "other" and reported.
+  return "";
+}
+
+int battery_scale() {
+  const char* e = std::getenv("DMPC_BATTERY_SCALE");
+  const int s = e ? std::atoi(e) : 1;
+  return s > 0 ? s : 1;
+}
+
+void run_family(Family fam, int count, unsigned seed) {
+  Rng r(seed);
+  BatteryCount c;
+  std::vector<std::string> wrong;
+  for (int t = 0; t < count * battery_scale(); ++t) {
+    BatteryQp bq = make_battery_qp(r, fam);
+    Solver s(bq.qp.H, bq.qp.A, bq.qp.Aeq);
+    const QpStatus st = s.solve(bq.qp.f, bq.qp.b, bq.qp.beq);
+    std::string w = check_status(bq, s, st, c);
+    if (!w.empty()) wrong.push_back("trial " + std::to_string(t) + " cold: " + w);
+    // Warm: the same problem with f perturbed (the warm start's working set is reused).
+    bq.qp.f += 0.1 * (1 + bq.qp.f.lpNorm<Eigen::Infinity>()) * r.vector(bq.qp.f.size());
+    const QpStatus st2 = s.solve(bq.qp.f, bq.qp.b, bq.qp.beq);
+    w = check_status(bq, s, st2, c);
+    if (!w.empty()) wrong.push_back("trial " + std::to_string(t) + " warm: " + w);
+  }
+  std::printf(
+      "battery %-16s tried %5d optimal %5d infeasible %4d other %3d (%d at cond <= 1e8) "
+      "wrong %zu  worst KKT %.1e (cond <= 1e8) %.1e (above)\n",
+      family_name(fam), c.tried, c.optimal, c.infeasible, c.other, c.other_low, wrong.size(),
+      c.worst_kkt, c.worst_kkt_above_1e8);
+  for (std::size_t i = 0; i < std::min<std::size_t>(wrong.size(), 5); ++i)
+    ADD_FAILURE() << family_name(fam) << ": " << wrong[i];
+  EXPECT_TRUE(wrong.empty()) << wrong.size() << " wrong statuses in " << family_name(fam);
+}
+
+}  // namespace
+
+TEST(Battery, Plain) {
+  run_family(Family::plain, 150, 101);
+}
+TEST(Battery, DegenerateVertices) {
+  run_family(Family::degenerate, 150, 102);
+}
+TEST(Battery, DuplicatedRows) {
+  run_family(Family::duplicated, 150, 103);
+}
+TEST(Battery, ScaledParallelRows) {
+  run_family(Family::scaled_parallel, 150, 104);
+}
+TEST(Battery, EqualitiesWrittenAsTwoInequalities) {
+  run_family(Family::equality_as_two, 150, 105);
+}
+TEST(Battery, NearlyParallelRows) {
+  run_family(Family::nearly_parallel, 150, 106);
+}
+TEST(Battery, RowsScaled1e6) {
+  run_family(Family::row_scaling, 150, 107);
+}
+TEST(Battery, EqualityInequalityMix) {
+  run_family(Family::eq_mix, 150, 108);
+}
+TEST(Battery, ThinFeasibleSlabs) {
+  run_family(Family::thin_slab, 150, 109);
+}
+TEST(Battery, MpcLike) {
+  run_family(Family::mpc_like, 150, 110);
+}
+TEST(Battery, InfeasibleFromAFarkasCertificate) {
+  run_family(Family::infeasible, 150, 111);
+}
+
+namespace {
+
+// --- regressions: the QPs of tests/data/reliability (found by an independent battery) ------
+
+struct FileQp {
+  Qp qp;
+  bool ok = false;
+};
+
+// Format of tests/data/reliability/README.md: "n m me", then H, f, A, b (1e300 = +inf), A_eq,
+// b_eq, row-major, one number per line.
+FileQp load_qp(const std::string& name) {
+  FileQp out;
+  std::ifstream in(std::string(DMPC_TEST_DATA_DIR) + "/reliability/" + name);
+  int n = 0, m = 0, me = 0;
+  if (!(in >> n >> m >> me)) return out;
+  auto read = [&](Eigen::Index r, Eigen::Index c) {
+    Mat M(r, c);
+    for (Eigen::Index i = 0; i < r; ++i)
+      for (Eigen::Index j = 0; j < c; ++j) in >> M(i, j);
+    return M;
+  };
+  Qp& q = out.qp;
+  q.H = read(n, n);
+  q.f = read(n, 1);
+  q.A = read(m, n);
+  q.b = read(m, 1);
+  for (Eigen::Index i = 0; i < m; ++i)
+    if (q.b(i) >= 1e300) q.b(i) = kInf;
+  q.Aeq = read(me, n);
+  q.beq = read(me, 1);
+  out.ok = bool(in);
+  return out;
+}
+
+// What `optimal` promises (DualActiveSetSettings): stationarity and multiplier signs relative
+// as kkt_residuals_relative, every row within primal_tolerance * (|a_i| |U| + |b_i|), active
+// rows on both sides.
+void expect_optimal_promise(const Qp& q, const Solver& s) {
+  const auto k = rel_kkt(q, s);
+  EXPECT_LE(k.stationarity, 1e-9) << describe(k);
+  EXPECT_LE(k.dual_infeasibility, 0.0) << describe(k);
+  const double ptol = s.settings().primal_tolerance;
+  for (Eigen::Index i = 0; i < q.A.rows(); ++i) {
+    if (q.b(i) == kInf) continue;
+    const double scale = q.A.row(i).norm() * s.solution().norm() + std::abs(q.b(i)) + bfloor(q);
+    const double g = q.A.row(i).dot(s.solution()) - q.b(i);
+    EXPECT_LE(g, ptol * scale) << "row " << i;
+    if (s.multipliers()(i) > 0) {
+      EXPECT_GE(g, -ptol * scale) << "active row " << i;
+    }
+  }
+  for (Eigen::Index i = 0; i < q.Aeq.rows(); ++i) {
+    const double scale = q.Aeq.row(i).norm() * s.solution().norm() + std::abs(q.beq(i));
+    EXPECT_LE(std::abs(q.Aeq.row(i).dot(s.solution()) - q.beq(i)), ptol * scale) << "eq " << i;
+  }
+}
+
+// Cold, then warm on the same data, then warm after the data changed and came back: each
+// status must be true (optimal: relative KKT <= 1e-9; infeasible: a valid certificate).
+void expect_true_statuses(const std::string& name) {
+  const FileQp fq = load_qp(name);
+  ASSERT_TRUE(fq.ok) << "cannot read tests/data/reliability/" << name;
+  const Qp& q = fq.qp;
+  Solver s(q.H, q.A, q.Aeq);
+  for (int pass = 0; pass < 3; ++pass) {
+    if (pass == 2) {  // move away and back: a different warm start
+      const Vec f2 = q.f * 0.5;
+      s.solve(f2, q.b, q.beq);
+    }
+    const QpStatus st = s.solve(q.f, q.b, q.beq);
+    SCOPED_TRACE(name + " pass " + std::to_string(pass) + ": " + dmpc::to_string(st));
+    if (st == QpStatus::infeasible) {
+      const auto fr = dmpc::farkas_residuals(q.A, q.b, q.Aeq, q.beq, s.infeasibility_certificate(),
+                                             s.eq_infeasibility_certificate());
+      EXPECT_TRUE(fr.certifies(1e-9)) << "dual " << fr.dual << " gap " << fr.gap;
+      continue;
+    }
+    ASSERT_EQ(st, QpStatus::optimal);
+    expect_optimal_promise(q, s);
+  }
+}
+
+}  // namespace
+
+TEST(ReliabilityFiles, OptimalWithViolatedRow) {
+  expect_true_statuses("optimal_with_violated_row.txt");
+}
+TEST(ReliabilityFiles, ActiveRowDriftedInside) {
+  expect_true_statuses("active_row_drifted_inside.txt");
+}
+TEST(ReliabilityFiles, NegativeMultiplierOptimal) {
+  expect_true_statuses("negative_multiplier_optimal.txt");
+}
+TEST(ReliabilityFiles, FalseMaxIterationsLargeU) {
+  expect_true_statuses("false_max_iterations_large_U.txt");
+}
+
+TEST(ReliabilityFiles, HugeStateQpIsNotOptimalWithAViolatedRow) {
+  // The QP of a Controller step at |x| = 1e200: whatever the status, it must be true.
+  const FileQp fq = load_qp("huge_state_qp.txt");
+  ASSERT_TRUE(fq.ok);
+  const Qp& q = fq.qp;
+  Solver s(q.H, q.A, q.Aeq);
+  const QpStatus st = s.solve(q.f, q.b, q.beq);
+  if (st == QpStatus::optimal) {
+    expect_optimal_promise(q, s);
+  } else if (st == QpStatus::infeasible) {
+    EXPECT_TRUE(dmpc::farkas_residuals(q.A, q.b, q.Aeq, q.beq, s.infeasibility_certificate(),
+                                       s.eq_infeasibility_certificate())
+                    .certifies(1e-9));
+  }
+}
+
+TEST(ReliabilityFiles, ScaledCopiesOfTwoDirectionsAreFeasible) {
+  // The issue's minimal reproducer: x0 meets every row exactly; was `infeasible`.
+  Mat H = Mat::Identity(2, 2);
+  Vec f(2), b(4), x0(2);
+  Mat A(4, 2);
+  f << 2097.9552529021321, 2700.6383147654747;
+  A << -1.6881312943219529, 1.4447154104168898, 168.8131294321953, -144.47154104168897,
+      16.881312943219527, -14.447154104168899, -168.8131294321953, 144.47154104168897;
+  b << 2.9761980985988057, -297.6198098598806, -29.76198098598806, 297.6198098598806;
+  x0 << -1.0322066427315473, 0.85393825932865441;
+  Solver s(H, A);
+  ASSERT_EQ(s.solve(f, b), QpStatus::optimal);
+  const Vec none(0);
+  const auto k = dmpc::kkt_residuals_relative(H, f, A, b, Mat(0, 2), none, s.solution(),
+                                              s.multipliers(), none);
+  EXPECT_LE(k.max(), 1e-9) << describe(k);
+}
+
+namespace {}  // namespace

@@ -30,6 +30,12 @@ template <typename Scalar>
 constexpr Scalar default_primal_tolerance() {
   return sizeof(Scalar) >= 8 ? Scalar(1e-10) : Scalar(1e-4);
 }
+/// Default relative stationarity / dual-sign tolerance of the exact solver: 1e-9 in double,
+/// 1e-3 in float.
+template <typename Scalar>
+constexpr Scalar default_kkt_tolerance() {
+  return sizeof(Scalar) >= 8 ? Scalar(1e-9) : Scalar(1e-3);
+}
 }  // namespace detail
 
 /// \brief Settings of DualActiveSetSolver.
@@ -37,12 +43,19 @@ template <typename Scalar>
 struct DualActiveSetSettings {
   /// Budget of active-set changes (one constraint added or dropped = one iteration) per solve.
   int max_iterations = 1000;
-  /// A row counts as satisfied when (A U - b)_i <= primal_tolerance (absolute). The reported
-  /// solution therefore has (A U - b)_i <= primal_tolerance on the inactive rows and
-  /// <= primal_tolerance * max(1, |b_i|) on the active ones (held as equalities, met to
-  /// rounding; checked before `optimal`, with one cold restart if a warm start lost it);
-  /// equalities hold to rounding.
+  /// Relative primal tolerance: row i holds when (A U - b)_i <= primal_tolerance * (|a_i| |U| +
+  /// |b_i|) + 16 eps |b|inf (Euclidean norms: the size of the rounding in a_i'U and b_i, so the
+  /// test does not change when a row or the data is scaled; the last term, over the finite
+  /// entries of b, is the rounding level of the data). An active row must meet it on both
+  /// sides, |a_i'U - b_i| <= the same bound; equalities meet primal_tolerance * (|a_i| |U| +
+  /// |b_eq,i|) on both sides.
   Scalar primal_tolerance = detail::default_primal_tolerance<Scalar>();
+  /// Relative tolerance of the checks made before `optimal` is returned: stationarity
+  /// |HU + f + A'mu + A_eq'lambda|inf <= kkt_tolerance * S and every multiplier
+  /// mu_i |a_i| >= -kkt_tolerance * S, with S = max(|HU|inf, |f|inf, |A'mu|inf,
+  /// |A_eq'lambda|inf) (the size of the terms that cancel, as in kkt_residuals_relative). Also the
+  /// relative margin an infeasibility certificate must have (see infeasibility_certificate()).
+  Scalar kkt_tolerance = detail::default_kkt_tolerance<Scalar>();
   /// A constraint normal a is treated as linearly dependent on the active normals when the part
   /// of L^{-1}a orthogonal to them is below dependency_tolerance * |L^{-1}a| (relative).
   Scalar dependency_tolerance = Scalar(1e4) * Eigen::NumTraits<Scalar>::epsilon();
@@ -68,7 +81,14 @@ struct DualActiveSetSettings {
 /// makes row p active (adding it). Adding updates J by one Householder reflection, dropping
 /// restores R's triangular form with Givens rotations: O(n^2) per change, no refactorization.
 /// Infeasibility is detected when p is linearly dependent on the active rows and no active
-/// multiplier can decrease.
+/// multiplier can decrease: then a_p = N r with r <= 0 on the active inequalities, and
+/// y = e_p - r is a Farkas certificate, reported only if it passes its relative test.
+///
+/// Verification. Before `optimal` is returned every condition is checked with tolerances
+/// relative to the data (see DualActiveSetSettings): rows one-sided (inactive) or two-sided
+/// (active, equalities), multiplier signs and stationarity; a failure is repaired (refinement,
+/// dropping a negative multiplier, refactoring) and A U evaluated again, at most three times and
+/// then once more from a cold start; what still fails is `inaccurate`.
 ///
 /// Warm start. H, A, A_eq are constant, so the factorization of the final active set is kept:
 /// the next solve recomputes U and the multipliers on that set for the new data in O(n^2),
@@ -97,7 +117,8 @@ class DualActiveSetSolver {
   /// and A_eq (m_eq x n, m_eq >= 0): factors H and the equality rows.
   /// \throws std::invalid_argument naming H, A, A_eq or settings on a wrong size, a non-finite
   /// entry, an H that is not symmetric positive definite, or an invalid setting.
-  /// Linearly dependent equality rows do not throw: every solve then reports `infeasible`.
+  /// Linearly dependent equality rows do not throw: a row implied by the others is ignored when
+  /// b_eq is consistent with it, and the solve is `infeasible` (with a certificate) otherwise.
   template <typename DH, typename DA, typename DE>
   DualActiveSetSolver(const Eigen::MatrixBase<DH>& H, const Eigen::MatrixBase<DA>& A,
                       const Eigen::MatrixBase<DE>& A_eq, const Settings& settings = Settings()) {
@@ -114,17 +135,35 @@ class DualActiveSetSolver {
 
   /// \brief Solves the QP for new data f (n), b (m; entries may be +inf: row ignored) and
   /// b_eq (m_eq). Does not allocate, never throws.
-  /// \return optimal, max_iterations (budget exhausted, or the active rows still miss the tolerance
-  /// after a cold restart on extremely ill-conditioned data; the iterate is not primal feasible),
-  /// infeasible (also for linearly dependent equalities), or invalid_input (wrong size, NaN or
-  /// infinite f / b_eq, NaN or -inf in b; the previous solution and warm start are kept).
+  /// \return
+  /// - optimal: verified before returning — every row within the relative primal tolerance
+  ///   (inactive rows one-sided, active rows and equalities two-sided), every multiplier
+  ///   nonnegative and the stationarity residual within kkt_tolerance (see Settings);
+  /// - infeasible: only with a Farkas certificate that passes infeasibility_certificate()'s
+  ///   relative test (also for inconsistent dependent equalities, see equalities_dependent());
+  /// - inaccurate: the checks above still fail after iterative refinement, a refactorization
+  ///   and a cold restart (rounding on extremely ill-conditioned data); solution() is the last
+  ///   point, not certified;
+  /// - max_iterations: the budget of active-set changes was used up;
+  /// - invalid_input: wrong size, NaN or infinite f / b_eq, NaN or -inf in b (the previous
+  ///   solution and warm start are kept).
   QpStatus solve(const Eigen::Ref<const Vector>& f, const Eigen::Ref<const Vector>& b,
                  const Eigen::Ref<const Vector>& b_eq) {
     iterations_ = 0;
     if (!valid_input(f, b, b_eq)) return status_ = QpStatus::invalid_input;
     f_ = f;
     b_ = b;
-    if (eq_dependent_) return fail_infeasible();
+    if (certified_) {
+      y_.setZero();
+      yeq_.setZero();
+      certified_ = false;
+    }
+    const Scalar ptol = settings_.primal_tolerance;
+    // Each row's tolerance is ptol (|a_i| |U| + |b_i|) plus floor_ = 16 eps |b|inf, the rounding
+    // level of the data (a right-hand side formed by cancellation, as b_i = limit - (W x)_i ≈ 0
+    // in MPC, is exact only to that; a zero row 0 <= -1e-17 is then not called infeasible).
+    // valid_input() found |b|inf.
+    if (eq_dependent_ && !dependent_equalities_consistent(b_eq)) return fail_infeasible();
     if (!settings_.warm_start || !warm_valid_) {
       cold_reset();
     } else if (settings_.refresh_rotations > 0 &&
@@ -133,32 +172,33 @@ class DualActiveSetSolver {
     }
     const Scalar inf = std::numeric_limits<Scalar>::infinity();
     bw_ = b_;
-    for (Eigen::Index k = me_; k < q_; ++k) bw_(active_(k)) = inf;
+    for (Eigen::Index k = qe_; k < q_; ++k) bw_(active_(k)) = inf;
     // Rows switched off (b = +inf) leave the warm working set.
-    for (Eigen::Index k = q_ - 1; k >= me_; --k)
+    for (Eigen::Index k = q_ - 1; k >= qe_; --k)
       if (b_(active_(k)) == inf) drop(k, false);
     start_from_working_set(b_eq);
     bool refined = true;  // U, u_ freshly computed from the working set (no steps since)
-    const Scalar tol = settings_.primal_tolerance;
     // Rows found violated by the last full evaluation of A U; while one of them is still
     // violated it is added next (any violated row keeps the method finite), so A U is evaluated
     // in full only when the candidates are exhausted. Optimality is declared only after a full
-    // evaluation.
+    // evaluation and the checks of verify().
     Eigen::Index ncand = 0;
     // One cold restart, for a warm start whose active rows lost accuracy or that reports
     // infeasibility (see restart_cold).
-    bool can_restart = q_ > me_;
+    bool can_restart = q_ > qe_;
+    int repairs = 0;  // verification failures repaired since the start or the cold restart
     while (true) {
       Eigen::Index p = -1;
       Scalar sp = 0;  // violation of row p, tracked along the steps
       if (ncand > 0) {
+        const Scalar tu = ptol * U_.norm();
         Scalar best = 0;
         Eigen::Index kept = 0;
         for (Eigen::Index c = 0; c < ncand; ++c) {
           const Eigen::Index i = cand_(c);
           if (is_active_[static_cast<std::size_t>(i)]) continue;
           const Scalar v = row_times_U(i) - b_(i);
-          if (!(v > tol)) continue;
+          if (!(v > ptol * std::abs(b_(i)) + tu * nrm_(i) + floor_)) continue;
           cand_(kept++) = static_cast<int>(i);
           const Scalar score = v * inv_norm_(i);
           if (score > best) {
@@ -170,25 +210,33 @@ class DualActiveSetSolver {
         ncand = kept;
       }
       if (p < 0) {
-        // Most violated inactive row, by violation / |a_i| (active rows have bw_ = +inf).
-        if (m_ == 0) return finish(QpStatus::optimal);
-        if (k_ > 0) directions_times_U();
-        v_.tail(n_) = U_;
-        gather_violations();
-        score_.array() = (s_.array() > tol).select(s_.array() * inv_norm_.array(), Scalar(0));
-        if (!(score_.maxCoeff(&p) > Scalar(0))) {
-          // The inactive rows hold; the active ones are held as equalities by the factor, which
+        // Most violated inactive row, by violation / |a_i| (active rows have bw_ = +inf), among
+        // those beyond their relative tolerance.
+        Scalar top = 0;
+        if (m_ > 0) {
+          if (k_ > 0) directions_times_U();
+          v_.tail(n_) = U_;
+          gather_violations(ptol * U_.norm());
+          top = score_.maxCoeff(&p);
+        }
+        if (!(top > Scalar(0))) {
+          // The inactive rows hold. The active ones are held as equalities by the factor, which
           // on very ill-conditioned H (or after many updates from a warm start) may have lost
-          // the accuracy the tolerance promises. Check them; once, restart cold if they fail.
-          if (active_rows_hold(tol)) return finish(QpStatus::optimal);
-          // Iterative refinement of (U, u) on the working set (O(n q) each) usually restores
-          // the rows; the multipliers move by rounding only.
-          for (int pass = 0; pass < 2; ++pass) {
-            refine_working_set(b_eq);
-            if (active_rows_hold(tol)) return finish(QpStatus::optimal);
+          // the accuracy the tolerances promise: verify every condition; repair what fails
+          // (refinement, dropping a negative multiplier, refactoring) and evaluate A U again;
+          // after the repairs, once, a cold restart.
+          const Check c = verify(b_eq);
+          if (c == Check::ok) return finish(QpStatus::optimal);
+          if (repairs < 3) {
+            ++repairs;
+            repair(c, b_eq);
+            refined = true;
+            ncand = 0;
+            continue;
           }
-          if (!can_restart) return finish(QpStatus::max_iterations);
+          if (!can_restart) return finish(QpStatus::inaccurate);
           restart_cold(b_eq, can_restart, refined, ncand);
+          repairs = 0;
           continue;
         }
         sp = s_(p);
@@ -216,13 +264,17 @@ class DualActiveSetSolver {
         // r = R^{-1} d1: rate at which the active multipliers decrease.
         r_.head(q_) = d_.head(q_);
         solve_R(r_);
-        // Entries of r at rounding level (|r_k| <= dependency_tolerance * |r|inf) cannot block:
-        // they arise when a_p is a combination of active rows and would give absurd steps.
+        // Entries of r at rounding level cannot block: they arise when a_p is a combination of
+        // active rows and would give absurd steps. The test is on r_k |a_k| (the rate of the
+        // force mu_k a_k), so that rows of very different norms are compared fairly.
         Scalar t2 = inf;
         Eigen::Index l = -1;
-        const Scalar rmin = q_ > 0 ? dep * r_.head(q_).cwiseAbs().maxCoeff() : Scalar(0);
-        for (Eigen::Index k = me_; k < q_; ++k) {
-          if (r_(k) > rmin) {
+        Scalar rmax = 0;
+        for (Eigen::Index k = 0; k < q_; ++k)
+          rmax = std::max(rmax, std::abs(r_(k)) * active_norm(k));
+        const Scalar rmin = dep * rmax;
+        for (Eigen::Index k = qe_; k < q_; ++k) {
+          if (r_(k) * active_norm(k) > rmin) {
             const Scalar ratio = u_(k) / r_(k);
             if (ratio < t2) {
               t2 = ratio;
@@ -232,13 +284,15 @@ class DualActiveSetSolver {
         }
         const Scalar t1 = dependent ? inf : sp / d2;
         if (!(t2 < inf) && !(t1 < inf)) {
-          // Row p cannot be added. Before reporting infeasibility, remove the rounding that
-          // the steps accumulated in U (large steps on ill-conditioned data) and look again.
-          // A warm start on extremely ill-conditioned data can also fake infeasibility: before
-          // reporting it, look once more from a cold start.
-          if (refined && !can_restart) return fail_infeasible();
+          // Row p cannot be added: a_p = N r with no active inequality able to give way, so
+          // y = e_p - r (on the active rows) is a Farkas certificate if it passes its test.
+          // Before reporting, remove the rounding that the steps accumulated in U (large steps
+          // on ill-conditioned data) and look again; a warm start on extremely ill-conditioned
+          // data can also fake infeasibility: look once more from a cold start.
+          if (refined && !can_restart) return certify_infeasible(p, b_eq);
           if (refined) {
             restart_cold(b_eq, can_restart, refined, ncand);
+            repairs = 0;
             break;
           }
           start_from_working_set(b_eq);
@@ -285,13 +339,24 @@ class DualActiveSetSolver {
   const Vector& multipliers() const { return mu_; }
   /// Equality multipliers lambda (m_eq).
   const Vector& eq_multipliers() const { return lambda_; }
+  /// \brief Farkas certificate of the last `infeasible` solve (zero after any other status):
+  /// y >= 0 (m entries) with A'y + A_eq'y_eq = 0 and b'y + b_eq'y_eq < 0 to the relative test of
+  /// farkas_residuals() (qp/kkt.hpp) with kkt_tolerance. No U can then be feasible: it would
+  /// give 0 <= y'(b - AU) + y_eq'(b_eq - A_eq U) = b'y + b_eq'y_eq < 0. Every `infeasible`
+  /// has one (for inconsistent dependent equalities y = 0 and y_eq = ±(e_i − c), see
+  /// equalities_dependent()).
+  const Vector& infeasibility_certificate() const { return y_; }
+  /// Equality part y_eq (m_eq entries, any sign) of infeasibility_certificate().
+  const Vector& eq_infeasibility_certificate() const { return yeq_; }
   /// Status of the last solve (not_run before the first).
   QpStatus status() const { return status_; }
   /// Active-set changes (rows added + rows dropped) in the last solve.
   int iterations() const { return iterations_; }
-  /// Whether the equality rows were found linearly dependent when the solver was built (more
-  /// rows than variables, or a row within dependency_tolerance of the span of the others in
-  /// the H^{-1} metric); every solve then reports `infeasible`.
+  /// Whether some equality rows were found linearly dependent on the ones before them (more rows
+  /// than variables, or a row within dependency_tolerance of the span of the others in the
+  /// H^{-1} metric). Such a row is implied by the others when b_eq is consistent with the
+  /// dependency (it is then ignored, multiplier 0); otherwise the solve is `infeasible` with a
+  /// certificate on the equalities.
   bool equalities_dependent() const { return eq_dependent_; }
   /// Objective 1/2 U'HU + f'U at the last solution (O(n^2), does not allocate).
   Scalar objective() const {
@@ -300,10 +365,10 @@ class DualActiveSetSolver {
     return v;
   }
   /// Number of active inequality rows at the last solution.
-  int num_active() const { return static_cast<int>(q_ - me_); }
+  int num_active() const { return static_cast<int>(q_ - qe_); }
   /// Indices (into the rows of A) of the active inequality rows, in the order they were added.
   Eigen::VectorBlock<const IndexVector> active_set() const {
-    return active_.segment(me_, q_ - me_);
+    return active_.segment(qe_, q_ - qe_);
   }
   /// Forget the stored active set: the next solve starts cold (equalities only).
   void reset_warm_start() { warm_valid_ = false; }
@@ -321,15 +386,17 @@ class DualActiveSetSolver {
       return false;
     if (!detail::is_symmetric(H)) return false;
     if (!same_structure(A)) return false;
-    for (Eigen::Index k = me_; k < q_; ++k) is_active_[static_cast<std::size_t>(active_(k))] = 0;
+    for (Eigen::Index k = qe_; k < q_; ++k) is_active_[static_cast<std::size_t>(active_(k))] = 0;
     if (!factor(H, A_eq)) {
       factor(H_);
       return false;
     }
     H_ = H;
     Aeq_ = A_eq;
+    for (Eigen::Index i = 0; i < me_; ++i) eq_nrm_(i) = A_eq.row(i).norm();
     for (Eigen::Index i = 0; i < m_; ++i) {
       const Scalar nrm = A.row(i).norm();
+      nrm_(i) = nrm;
       inv_norm_(i) = nrm > Scalar(0) ? Scalar(1) / nrm : Scalar(1);
       const Eigen::Index r = ref_[static_cast<std::size_t>(i)];
       if (r < 0) coef_(i) = A(i, -1 - r);
@@ -350,7 +417,7 @@ class DualActiveSetSolver {
   bool update_hessian(const Eigen::Ref<const Matrix>& H) {
     if (H.rows() != n_ || H.cols() != n_ || !H.allFinite()) return false;
     if (!detail::is_symmetric(H)) return false;
-    for (Eigen::Index k = me_; k < q_; ++k) is_active_[static_cast<std::size_t>(active_(k))] = 0;
+    for (Eigen::Index k = qe_; k < q_; ++k) is_active_[static_cast<std::size_t>(active_(k))] = 0;
     if (!factor(H)) {
       factor(H_);  // the old H factored before: restores the previous state
       return false;
@@ -369,13 +436,14 @@ class DualActiveSetSolver {
   /// Bytes of heap memory held by the solver: its matrices (H, the factors J and R, the
   /// compressed rows), vectors and workspaces, computed from their sizes.
   std::size_t memory_bytes() const {
-    const Eigen::Index scalars = H_.size() + Aeq_.size() + Dt_.size() + D_.size() + J_.size() +
-                                 Jeq_.size() + R_.size() + inv_norm_.size() + coef_.size() +
-                                 v_.size() + d_.size() + z_.size() + r_.size() + w_.size() +
-                                 u_.size() + U_.size() + f_.size() + mu_.size() + lambda_.size() +
-                                 b_.size() + bw_.size() + s_.size() + score_.size();
+    const Eigen::Index scalars =
+        H_.size() + Aeq_.size() + Dt_.size() + D_.size() + J_.size() + Jeq_.size() + R_.size() +
+        inv_norm_.size() + coef_.size() + v_.size() + d_.size() + z_.size() + r_.size() +
+        w_.size() + u_.size() + U_.size() + f_.size() + mu_.size() + lambda_.size() + b_.size() +
+        bw_.size() + s_.size() + score_.size() + nrm_.size() + eq_nrm_.size() + g_.size() +
+        y_.size() + yeq_.size() + eq_coef_.size();
     const Eigen::Index ints = idx_.size() + cand_.size() + len_.size() + start_.size() +
-                              active_.size() + saved_.size() + rep_.size();
+                              eq_dep_.size() + active_.size() + saved_.size() + rep_.size();
     return static_cast<std::size_t>(scalars) * sizeof(Scalar) +
            static_cast<std::size_t>(ints) * sizeof(int) + ref_.capacity() * sizeof(Eigen::Index) +
            is_active_.capacity();
@@ -402,6 +470,10 @@ class DualActiveSetSolver {
                         std::isfinite(static_cast<double>(settings.primal_tolerance)),
                     detail::cat(who, "settings.primal_tolerance: must be positive and finite, got ",
                                 settings.primal_tolerance));
+    detail::require(settings.kkt_tolerance > Scalar(0) &&
+                        std::isfinite(static_cast<double>(settings.kkt_tolerance)),
+                    detail::cat(who, "settings.kkt_tolerance: must be positive and finite, got ",
+                                settings.kkt_tolerance));
     detail::require(
         settings.dependency_tolerance > Scalar(0) && settings.dependency_tolerance < Scalar(1),
         detail::cat(who, "settings.dependency_tolerance: must be in (0, 1), got ",
@@ -426,7 +498,6 @@ class DualActiveSetSolver {
                             "numerically singular)");
     compress_rows(A);
     Aeq_ = A_eq;
-    const Matrix Aeqt = A_eq.transpose();
     // J = L^{-T}: the Goldfarb–Idnani working basis (J J' = H^{-1}); obtained by a triangular
     // solve with the identity, never used to solve with H.
     J_ = Matrix::Identity(n_, n_);
@@ -442,6 +513,11 @@ class DualActiveSetSolver {
     v_.setZero(k_ + n_);
     s_.setZero(m_);
     score_.setZero(m_);
+    g_.setZero(n_);
+    y_.setZero(m_);
+    yeq_.setZero(me_);
+    eq_nrm_.resize(me_);
+    for (Eigen::Index i = 0; i < me_; ++i) eq_nrm_(i) = A_eq.row(i).norm();
     cand_.setZero(m_);
     b_.setZero(m_);
     bw_.setZero(m_);
@@ -451,18 +527,9 @@ class DualActiveSetSolver {
     saved_.setConstant(n_, -1);
     is_active_.assign(static_cast<std::size_t>(m_), 0);
     // Equalities enter the factorization first and stay; they depend only on A_eq and H.
-    q_ = 0;
-    eq_dependent_ = me_ > n_;
-    for (Eigen::Index i = 0; i < me_ && !eq_dependent_; ++i) {
-      detail::gemv_t(n_, n_, J_.data(), n_, Aeqt.col(i).data(), d_.data(), Scalar(1), false);
-      if (is_dependent()) {
-        eq_dependent_ = true;
-      } else {
-        add_factor(false);
-        active_(q_) = static_cast<int>(i);
-        ++q_;
-      }
-    }
+    eq_dep_.setZero(me_);
+    eq_coef_.setZero(me_, me_);
+    add_equalities(Aeq_);
     Jeq_ = J_;
     rotations_since_refresh_ = 0;
     warm_valid_ = false;
@@ -486,24 +553,63 @@ class DualActiveSetSolver {
     J_.setIdentity();
     detail::solve_lower_transpose_in_place(R_, J_);
     R_.setZero();
-    q_ = 0;
-    eq_dependent_ = me_ > n_;
-    for (Eigen::Index i = 0; i < me_ && !eq_dependent_; ++i) {
-      w_ = A_eq.row(i).transpose();
-      detail::gemv_t(n_, n_, J_.data(), n_, w_.data(), d_.data(), Scalar(1), false);
-      if (is_dependent()) {
-        eq_dependent_ = true;
-      } else {
-        add_factor(false);
-        active_(q_) = static_cast<int>(i);
-        ++q_;
-      }
-    }
+    add_equalities(A_eq);
     for (Eigen::Index k = q_; k < n_; ++k) active_(k) = -1;
     Jeq_ = J_;
     rotations_since_refresh_ = 0;
     warm_valid_ = false;
     status_ = QpStatus::not_run;
+    return true;
+  }
+
+  // Adds the equality rows to the factor (R_ zero, J_ = L^{-T}, q_ = 0 on entry). A row within
+  // dependency_tolerance of the span of the rows before it is not added: its coefficients c
+  // (a_i = sum_k c_k a_{active k}) go to column i of eq_coef_, and every solve checks that b_eq
+  // is consistent with them (otherwise: infeasible, with a certificate). Does not allocate.
+  void add_equalities(const Eigen::Ref<const Matrix>& A_eq) {
+    q_ = 0;
+    eq_dependent_ = false;
+    for (Eigen::Index i = 0; i < me_; ++i) {
+      w_ = A_eq.row(i).transpose();
+      detail::gemv_t(n_, n_, J_.data(), n_, w_.data(), d_.data(), Scalar(1), false);
+      if (q_ == n_ || is_dependent()) {
+        eq_dependent_ = true;
+        eq_dep_(i) = 1;
+        r_.head(q_) = d_.head(q_);
+        solve_R(r_);
+        eq_coef_.col(i).setZero();
+        for (Eigen::Index k = 0; k < q_; ++k) eq_coef_(active_(k), i) = r_(k);
+      } else {
+        eq_dep_(i) = 0;
+        add_factor(false);
+        active_(q_) = static_cast<int>(i);
+        ++q_;
+      }
+    }
+    qe_ = q_;
+  }
+
+  // Dependent equality rows: b_eq,i must equal sum_k c_k b_eq,k (to the relative primal
+  // tolerance); the first that does not gives the certificate y_eq = ±(e_i - c). False then.
+  bool dependent_equalities_consistent(const Eigen::Ref<const Vector>& b_eq) {
+    const Scalar ptol = settings_.primal_tolerance;
+    for (Eigen::Index i = 0; i < me_; ++i) {
+      if (!eq_dep_(i)) continue;
+      Scalar rho = b_eq(i), scale = std::abs(b_eq(i));
+      for (Eigen::Index k = 0; k < qe_; ++k) {
+        const Eigen::Index j = active_(k);
+        rho -= eq_coef_(j, i) * b_eq(j);
+        scale += std::abs(eq_coef_(j, i) * b_eq(j));
+      }
+      if (std::abs(rho) <= ptol * scale) continue;
+      y_.setZero();
+      yeq_.setZero();
+      const Scalar sign = rho > Scalar(0) ? Scalar(-1) : Scalar(1);  // gap = sign * rho < 0
+      yeq_(i) = sign;
+      for (Eigen::Index k = 0; k < qe_; ++k) yeq_(active_(k)) = -sign * eq_coef_(active_(k), i);
+      certified_ = true;
+      return false;
+    }
     return true;
   }
 
@@ -536,13 +642,20 @@ class DualActiveSetSolver {
     return true;
   }
 
+  // Also sets floor_ = 16 eps |b|inf over the finite entries of b.
   bool valid_input(const Eigen::Ref<const Vector>& f, const Eigen::Ref<const Vector>& b,
-                   const Eigen::Ref<const Vector>& b_eq) const {
+                   const Eigen::Ref<const Vector>& b_eq) {
     if (f.size() != n_ || b.size() != m_ || b_eq.size() != me_) return false;
     for (Eigen::Index i = 0; i < n_; ++i)
       if (!std::isfinite(f(i))) return false;
-    for (Eigen::Index i = 0; i < m_; ++i)
-      if (std::isnan(b(i)) || b(i) == -std::numeric_limits<Scalar>::infinity()) return false;
+    const Scalar inf = std::numeric_limits<Scalar>::infinity();
+    Scalar bmax = 0;
+    for (Eigen::Index i = 0; i < m_; ++i) {
+      const Scalar bi = b(i);
+      if (std::isnan(bi) || bi == -inf) return false;
+      if (bi != inf) bmax = std::max(bmax, std::abs(bi));
+    }
+    floor_ = Scalar(16) * Eigen::NumTraits<Scalar>::epsilon() * bmax;
     for (Eigen::Index i = 0; i < me_; ++i)
       if (!std::isfinite(b_eq(i))) return false;
     return true;
@@ -613,7 +726,7 @@ class DualActiveSetSolver {
     ++q_;
   }
 
-  // Removes active position k (>= me_) and retriangularizes R; when rotate_d, d_ = J'a is
+  // Removes active position k (>= qe_) and retriangularizes R; when rotate_d, d_ = J'a is
   // carried through the same rotations so it stays J'a for the updated J.
   void drop(Eigen::Index k, bool rotate_d) {
     is_active_[static_cast<std::size_t>(active_(k))] = 0;
@@ -653,11 +766,13 @@ class DualActiveSetSolver {
   template <typename DA>
   void compress_rows(const Eigen::MatrixBase<DA>& A) {
     inv_norm_.resize(m_);
+    nrm_.resize(m_);
     coef_.resize(m_);
     ref_.assign(static_cast<std::size_t>(m_), -1);
     std::vector<std::pair<Scalar, Eigen::Index>> keys;
     for (Eigen::Index i = 0; i < m_; ++i) {
       const Scalar nrm = A.row(i).norm();
+      nrm_(i) = nrm;
       inv_norm_(i) = nrm > Scalar(0) ? Scalar(1) / nrm : Scalar(1);
       Eigen::Index nnz = 0, last = 0;
       Scalar key = 0;
@@ -766,15 +881,27 @@ class DualActiveSetSolver {
     }
   }
 
-  // s_ = A U - bw_ from v_ = [Dt_'U; U] (a gather; restrict lets the compiler vectorize it).
-  void gather_violations() {
+  // s_ = A U - bw_ from v_ = [Dt_'U; U] (a gather) and, in the same pass, score_ = s_ / |a_i|
+  // where s_ exceeds the row's relative tolerance ptol |bw_i| + tu |a_i| + floor_ (tu = ptol
+  // |U|), 0 elsewhere (active rows have bw_ = +inf: s_ = -inf, score 0). Restrict lets the
+  // compiler vectorize it.
+  void gather_violations(Scalar tu) {
     const Scalar* __restrict src = v_.data();
     const int* __restrict idx = idx_.data();
     const Scalar* __restrict cf = coef_.data();
     const Scalar* __restrict bw = bw_.data();
+    const Scalar* __restrict nrm = nrm_.data();
+    const Scalar* __restrict inv = inv_norm_.data();
     Scalar* __restrict viol = s_.data();
+    Scalar* __restrict sc = score_.data();
+    const Scalar ptol = settings_.primal_tolerance, fl = floor_;
     const int m = static_cast<int>(m_);
-    for (int i = 0; i < m; ++i) viol[i] = cf[i] * src[idx[i]] - bw[i];
+    for (int i = 0; i < m; ++i) {
+      const Scalar v = cf[i] * src[idx[i]] - bw[i];
+      viol[i] = v;
+      const Scalar thr = ptol * std::abs(bw[i]) + tu * nrm[i] + fl;
+      sc[i] = v > thr ? v * inv[i] : Scalar(0);
+    }
   }
 
   // a_i'U by one (short) dot product.
@@ -826,7 +953,7 @@ class DualActiveSetSolver {
   //   R'w = b_W,  U = J1 w - J2 J2' f,  R u = -(w + J1' f).
   void solve_working_set(const Eigen::Ref<const Vector>& b_eq) {
     detail::gemv_t(n_, n_, J_.data(), n_, f_.data(), d_.data(), Scalar(1), false);  // d_ = J'f
-    for (Eigen::Index k = 0; k < q_; ++k) w_(k) = k < me_ ? b_eq(active_(k)) : b_(active_(k));
+    for (Eigen::Index k = 0; k < q_; ++k) w_(k) = k < qe_ ? b_eq(active_(k)) : b_(active_(k));
     solve_Rt(w_);
     const Eigen::Index nq = n_ - q_;
     detail::gemv(n_, q_, J_.data(), n_, w_.data(), U_.data(), Scalar(1), false);
@@ -839,10 +966,10 @@ class DualActiveSetSolver {
   // multiplier is negative are dropped (and the solve repeated) until all are >= 0.
   void start_from_working_set(const Eigen::Ref<const Vector>& b_eq) {
     solve_working_set(b_eq);
-    bool dropped = q_ > me_;
+    bool dropped = q_ > qe_;
     while (dropped) {
       dropped = false;
-      for (Eigen::Index k = q_ - 1; k >= me_; --k) {
+      for (Eigen::Index k = q_ - 1; k >= qe_; --k) {
         if (u_(k) < Scalar(0)) {
           drop(k, false);
           ++iterations_;
@@ -858,7 +985,7 @@ class DualActiveSetSolver {
   void refine_working_set(const Eigen::Ref<const Vector>& b_eq) {
     for (Eigen::Index k = 0; k < q_; ++k) {
       const Eigen::Index i = active_(k);
-      w_(k) = k < me_ ? Aeq_.row(i).dot(U_) - b_eq(i) : row_times_U(i) - b_(i);
+      w_(k) = k < qe_ ? Aeq_.row(i).dot(U_) - b_eq(i) : row_times_U(i) - b_(i);
     }
     solve_Rt(w_);
     detail::gemv(n_, q_, J_.data(), n_, w_.data(), U_.data(), Scalar(-1), true);
@@ -868,11 +995,11 @@ class DualActiveSetSolver {
 
   // Drops every inequality from the working set; J returns to the equality-only factor.
   void cold_reset() {
-    for (Eigen::Index k = me_; k < q_; ++k) {
+    for (Eigen::Index k = qe_; k < q_; ++k) {
       is_active_[static_cast<std::size_t>(active_(k))] = 0;
       active_(k) = -1;
     }
-    q_ = me_;
+    q_ = qe_;
     if (rotations_since_refresh_ > 0) {
       J_ = Jeq_;
       rotations_since_refresh_ = 0;
@@ -882,9 +1009,9 @@ class DualActiveSetSolver {
   // Refactors the current working set from the equality-only factor (bounds rotation drift).
   void rebuild_factorization() {
     const Eigen::Index q_old = q_;
-    for (Eigen::Index k = me_; k < q_old; ++k) saved_(k) = active_(k);
+    for (Eigen::Index k = qe_; k < q_old; ++k) saved_(k) = active_(k);
     cold_reset();  // restores J_ = Jeq_ (rotations_since_refresh_ > 0 here)
-    for (Eigen::Index k = me_; k < q_old; ++k) {
+    for (Eigen::Index k = qe_; k < q_old; ++k) {
       const Eigen::Index p = saved_(k);
       J_times_row(p);
       if (is_dependent()) continue;
@@ -903,15 +1030,126 @@ class DualActiveSetSolver {
     ncand = 0;
   }
 
-  // Whether every active inequality row holds to the primal tolerance at U, relative to the
-  // row's magnitude (an active row is met to rounding, which scales with |b_i|).
-  bool active_rows_hold(Scalar tol) const {
-    for (Eigen::Index k = me_; k < q_; ++k) {
-      const Eigen::Index i = active_(k);
-      const Scalar scale = std::max(Scalar(1), std::abs(b_(i)));
-      if (!(row_times_U(i) - b_(i) <= tol * scale)) return false;
+  // Euclidean norm of the row at active position k (equalities first).
+  Scalar active_norm(Eigen::Index k) const {
+    return k < qe_ ? eq_nrm_(active_(k)) : nrm_(active_(k));
+  }
+
+  // g += w * (row i of A), using the compressed storage (O(length of the row)).
+  void add_row_to(Vector& g, Eigen::Index i, Scalar w) const {
+    const Eigen::Index r = ref_[static_cast<std::size_t>(i)];
+    if (r < 0) {
+      g(-1 - r) += w * coef_(i);
+    } else {
+      detail::axpy(len_(r), w * coef_(i), Dt_.col(r).data(), g.data());
     }
-    return true;
+  }
+
+  enum class Check { ok, primal, dual, stationarity };
+
+  // The checks behind `optimal` (the inactive rows were just evaluated at this U):
+  // active rows and equalities two-sided within the relative primal tolerance, multipliers
+  // nonnegative and stationarity within kkt_tolerance relative to S (see Settings).
+  Check verify(const Eigen::Ref<const Vector>& b_eq) {
+    const Scalar ptol = settings_.primal_tolerance, ktol = settings_.kkt_tolerance;
+    const Scalar tu = ptol * U_.norm();
+    for (Eigen::Index k = 0; k < q_; ++k) {
+      const Eigen::Index i = active_(k);
+      const bool eq = k < qe_;
+      const Scalar v = eq ? Scalar(Aeq_.row(i).dot(U_)) - b_eq(i) : row_times_U(i) - b_(i);
+      const Scalar tol = eq ? ptol * std::abs(b_eq(i)) + tu * eq_nrm_(i)
+                            : ptol * std::abs(b_(i)) + tu * nrm_(i) + floor_;
+      if (!(std::abs(v) <= tol)) return Check::primal;
+    }
+    if (eq_dependent_) {  // implied equality rows (consistent data) must hold as well
+      for (Eigen::Index i = 0; i < me_; ++i) {
+        if (!eq_dep_(i)) continue;
+        const Scalar v = Scalar(Aeq_.row(i).dot(U_)) - b_eq(i);
+        if (!(std::abs(v) <= ptol * std::abs(b_eq(i)) + tu * eq_nrm_(i))) return Check::primal;
+      }
+    }
+    // g = HU + f + A'mu + A_eq'lambda, with the terms A'mu (w_) and A_eq'lambda (z_) kept
+    // apart for the scale S (both workspaces are free here).
+    detail::gemv(n_, n_, H_.data(), n_, U_.data(), g_.data(), Scalar(1), false);
+    w_.setZero();
+    if (qe_ > 0) z_.setZero();
+    for (Eigen::Index k = 0; k < q_; ++k) {
+      const Eigen::Index i = active_(k);
+      if (k < qe_)
+        for (Eigen::Index j = 0; j < n_; ++j) z_(j) += u_(k) * Aeq_(i, j);
+      else
+        add_row_to(w_, i, u_(k));
+    }
+    Scalar S = 0, G = 0;
+    for (Eigen::Index j = 0; j < n_; ++j) {
+      const Scalar hu = g_(j), fj = f_(j), am = w_(j), el = qe_ > 0 ? z_(j) : Scalar(0);
+      S = std::max(
+          S, std::max(std::max(std::abs(hu), std::abs(fj)), std::max(std::abs(am), std::abs(el))));
+      G = std::max(G, std::abs(hu + fj + am + el));
+    }
+    for (Eigen::Index k = qe_; k < q_; ++k)
+      if (!(u_(k) * nrm_(active_(k)) >= -ktol * S)) return Check::dual;
+    if (!(G <= ktol * S)) return Check::stationarity;
+    return Check::ok;
+  }
+
+  // What fails in verify() is repaired by refinement (active rows), by dropping the rows whose
+  // multiplier is negative (dual) or by refactoring the working set (stationarity: the
+  // updated factor drifted); A U is then evaluated again.
+  void repair(Check c, const Eigen::Ref<const Vector>& b_eq) {
+    if (c == Check::primal) {
+      refine_working_set(b_eq);
+      return;
+    }
+    if (c == Check::stationarity) {
+      rebuild_factorization();
+      bw_ = b_;
+      for (Eigen::Index k = qe_; k < q_; ++k)
+        bw_(active_(k)) = std::numeric_limits<Scalar>::infinity();
+    }
+    start_from_working_set(b_eq);
+    refine_working_set(b_eq);
+  }
+
+  // Row p cannot be added (d_ = J'a_p lies in the span of the active normals, r_ = R^{-1} d1 has
+  // no entry that lets an active inequality give way): y = e_p - r is a Farkas certificate if
+  // it passes the relative test; `infeasible` is reported only then, `inaccurate` otherwise
+  // (the violation of row p is at rounding level of an ill-conditioned combination).
+  QpStatus certify_infeasible(Eigen::Index p, const Eigen::Ref<const Vector>& b_eq) {
+    y_.setZero();
+    yeq_.setZero();
+    y_(p) = Scalar(1);
+    for (Eigen::Index k = 0; k < q_; ++k) {
+      if (k < qe_)
+        yeq_(active_(k)) = -r_(k);
+      else
+        y_(active_(k)) = std::max(Scalar(0), -r_(k));
+    }
+    certified_ = true;
+    // Residual A'y + A_eq'y_eq, its scale sum |y_i| |a_i|, the gap b'y + b_eq'y_eq and its scale.
+    g_.setZero();
+    add_row_to(g_, p, Scalar(1));
+    Scalar sa = nrm_(p), gap = b_(p), sb = std::abs(b_(p));
+    for (Eigen::Index k = 0; k < q_; ++k) {
+      const Eigen::Index i = active_(k);
+      if (k < qe_) {
+        g_.noalias() += yeq_(i) * Aeq_.row(i).transpose();
+        sa += std::abs(yeq_(i)) * eq_nrm_(i);
+        gap += yeq_(i) * b_eq(i);
+        sb += std::abs(yeq_(i) * b_eq(i));
+      } else {
+        add_row_to(g_, i, y_(i));
+        sa += y_(i) * nrm_(i);
+        gap += y_(i) * b_(i);
+        sb += std::abs(y_(i) * b_(i));
+      }
+    }
+    const Scalar ktol = settings_.kkt_tolerance;
+    const bool ok = g_.cwiseAbs().maxCoeff() <= ktol * sa && gap < -ktol * sb;
+    if (ok) return fail_infeasible();
+    y_.setZero();
+    yeq_.setZero();
+    return finish(QpStatus::inaccurate);
   }
 
   QpStatus fail_infeasible() {
@@ -922,19 +1160,31 @@ class DualActiveSetSolver {
   }
 
   QpStatus finish(QpStatus st) {
-    if (!U_.allFinite() || !u_.head(q_).allFinite()) return fail_infeasible();
+    if (!U_.allFinite() || !u_.head(q_).allFinite()) {  // overflow: nothing to keep
+      warm_valid_ = false;
+      mu_.setZero();
+      lambda_.setZero();
+      return status_ = QpStatus::inaccurate;
+    }
     mu_.setZero();
-    for (Eigen::Index k = me_; k < q_; ++k) mu_(active_(k)) = u_(k);
-    for (Eigen::Index k = 0; k < me_; ++k) lambda_(active_(k)) = u_(k);
+    for (Eigen::Index k = qe_; k < q_; ++k) mu_(active_(k)) = u_(k);
+    for (Eigen::Index k = 0; k < qe_; ++k) lambda_(active_(k)) = u_(k);
     warm_valid_ = true;
     return status_ = st;
   }
 
   Settings settings_;
   Eigen::Index n_ = 0, m_ = 0, me_ = 0, q_ = 0;
+  Eigen::Index qe_ = 0;  // equality rows in the factor (the first qe_ active entries)
+  IndexVector eq_dep_;   // 1 for an equality row dependent on the ones before it
+  Matrix eq_coef_;       // column i: coefficients of dependent row i (see add_equalities)
   Matrix H_, Aeq_, Dt_, D_, J_, Jeq_, R_;  // Dt_ columns = D_ rows = distinct directions
   Vector inv_norm_, coef_, v_, d_, z_, r_, w_, u_, U_, f_, mu_, lambda_;
   Vector b_, bw_, s_, score_;      // b, b with active rows at +inf, A U - bw, scaled violation
+  Vector nrm_, eq_nrm_;            // |a_i|, |a_eq,i| (Euclidean norms)
+  Scalar floor_ = 0;               // 16 eps |b|inf: the rounding level of the data
+  Vector g_;                       // stationarity / certificate residual (n)
+  Vector y_, yeq_;                 // Farkas certificate of the last infeasible solve
   IndexVector idx_;                // row i of A U is coef_i * v_(idx_i), v_ = [Dt_'U; U]
   IndexVector cand_;               // candidate rows (see solve)
   IndexVector len_;                // direction r is zero beyond its first len_(r) entries
@@ -944,7 +1194,7 @@ class DualActiveSetSolver {
   Eigen::Index k_ = 0;             // number of distinct general directions (columns of Dt_)
   IndexVector active_, saved_;
   std::vector<unsigned char> is_active_;
-  bool eq_dependent_ = false, warm_valid_ = false;
+  bool eq_dependent_ = false, warm_valid_ = false, certified_ = false;
   long long rotations_since_refresh_ = 0;
   QpStatus status_ = QpStatus::not_run;
   int iterations_ = 0;

@@ -176,4 +176,78 @@ KktResiduals<typename DH::Scalar> kkt_residuals_relative(
   return res;
 }
 
+/// \brief Residuals of a Farkas certificate (y, y_eq) of infeasibility of A U <= b,
+/// A_eq U = b_eq, each relative to its natural scale:
+/// - dual: |A'y + A_eq'y_eq|inf / (sum_i |y_i| |a_i| + sum_j |y_eq,j| |a_eq,j|) (Euclidean rows)
+/// - gap: (b'y + b_eq'y_eq) / (sum_i |y_i b_i| + sum_j |y_eq,j b_eq,j|)
+/// - negativity: max_i (-y_i)^+ / max_i |y_i|
+/// (y, y_eq) proves infeasibility when negativity = 0, dual <= tol and gap < -tol: any feasible
+/// U would give 0 <= y'(b - AU) + y_eq'(b_eq - A_eq U) = b'y + b_eq'y_eq up to the dual
+/// residual. Rows with b_i = +inf must have y_i = 0 (otherwise gap = +inf).
+template <typename Scalar>
+struct FarkasResiduals {
+  Scalar dual = Scalar(0);        ///< relative |A'y + A_eq'y_eq|inf
+  Scalar gap = Scalar(0);         ///< relative b'y + b_eq'y_eq (must be negative)
+  Scalar negativity = Scalar(0);  ///< relative max(-y)^+
+
+  /// Whether the residuals prove infeasibility with relative tolerance tol.
+  bool certifies(Scalar tol) const { return negativity == Scalar(0) && dual <= tol && gap < -tol; }
+};
+
+/// \brief Evaluates a Farkas certificate (see FarkasResiduals); independent of the solvers.
+/// Sizes: A m x n, b and y m, A_eq m_eq x n, b_eq and y_eq m_eq. Does not allocate.
+/// \throws std::invalid_argument naming the first argument with a wrong size.
+template <typename DA, typename Db, typename DAe, typename Dbe, typename Dy, typename Dye>
+FarkasResiduals<typename DA::Scalar> farkas_residuals(const Eigen::MatrixBase<DA>& A,
+                                                      const Eigen::MatrixBase<Db>& b,
+                                                      const Eigen::MatrixBase<DAe>& A_eq,
+                                                      const Eigen::MatrixBase<Dbe>& b_eq,
+                                                      const Eigen::MatrixBase<Dy>& y,
+                                                      const Eigen::MatrixBase<Dye>& y_eq) {
+  using Scalar = typename DA::Scalar;
+  using std::abs;
+  const Eigen::Index m = A.rows(), me = A_eq.rows();
+  const Eigen::Index n = m > 0 ? A.cols() : A_eq.cols();
+  detail::kkt_check(b.size() == m, "b", "A.rows() entries");
+  detail::kkt_check(y.size() == m, "y", "A.rows() entries");
+  detail::kkt_check(me == 0 || A_eq.cols() == n, "A_eq", "m_eq x n (n = A.cols())");
+  detail::kkt_check(b_eq.size() == me, "b_eq", "A_eq.rows() entries");
+  detail::kkt_check(y_eq.size() == me, "y_eq", "A_eq.rows() entries");
+  const Scalar inf = std::numeric_limits<Scalar>::infinity();
+  FarkasResiduals<Scalar> res;
+  Scalar sa = 0, sb = 0, gap = 0, ymax = 0, yneg = 0;
+  for (Eigen::Index i = 0; i < m; ++i) {
+    const Scalar yi = y(i);
+    ymax = std::max(ymax, Scalar(abs(yi)));
+    yneg = std::max(yneg, -yi);
+    if (yi == Scalar(0)) continue;
+    sa += abs(yi) * A.row(i).norm();
+    if (b(i) == inf) {
+      gap = inf;
+      continue;
+    }
+    gap += yi * b(i);
+    sb += abs(yi * b(i));
+  }
+  for (Eigen::Index i = 0; i < me; ++i) {
+    sa += abs(y_eq(i)) * A_eq.row(i).norm();
+    gap += y_eq(i) * b_eq(i);
+    sb += abs(y_eq(i) * b_eq(i));
+  }
+  Scalar dual = 0;
+  for (Eigen::Index j = 0; j < n; ++j) {
+    Scalar s = 0;
+    if (m > 0) s += A.col(j).dot(y);
+    if (me > 0) s += A_eq.col(j).dot(y_eq);
+    dual = std::max(dual, Scalar(abs(s)));
+  }
+  res.dual = sa > Scalar(0) ? dual / sa : (dual == Scalar(0) ? Scalar(0) : inf);
+  res.gap =
+      sb > Scalar(0) ? gap / sb : (gap < Scalar(0) ? -inf : (gap > Scalar(0) ? inf : Scalar(0)));
+  res.negativity = ymax > Scalar(0) ? yneg / ymax : Scalar(0);
+  if (!(res.dual == res.dual)) res.dual = inf;
+  if (!(res.gap == res.gap)) res.gap = inf;
+  return res;
+}
+
 }  // namespace dmpc

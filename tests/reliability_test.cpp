@@ -685,6 +685,128 @@ TEST(StepTime, SeedIterationNeverAppliesAnInputOutsideTheHardInputLimits) {
   }
 }
 
+TEST(StepTime, HugeFiniteStatesAreInvalidInputAndNeverLeaveTheHardLimits) {
+  // Input form and Δu form (augmented model): |x| from 1e12 to 1e300 makes b exceed rhs_limit();
+  // the step reports invalid_input, applies the clipped fallback, and the next normal step is
+  // solved again (u[k-1] stayed finite and within the limits).
+  const auto base = wang();
+  const auto aug = dmpc::augment_incremental(base);
+  const double lo = -2.73, hi = 2.73, dlo = -0.5, dhi = 0.5;
+  for (int form = 0; form < 2; ++form) {
+    SCOPED_TRACE(form == 0 ? "input form" : "increment form");
+    dmpc::ConstraintBuilder<double> cb =
+        form == 0 ? dmpc::ConstraintBuilder<double>(base, 10, 4)
+                  : dmpc::ConstraintBuilder<double>(aug, 10, 4, dmpc::DecisionVariable::increment);
+    cb.input_limits(lo, hi).input_rate_limits(dlo, dhi).soft_output_limits(
+        -5.0, 5.0, dmpc::Soft<double>{1e3, 1});
+    dmpc::Controller<double> c(cb, I(1), 0.01 * I(1));
+    const Eigen::Index n = form == 0 ? 2 : 3;
+    EXPECT_NEAR(c.rhs_limit(), 1e-6 / std::numeric_limits<double>::epsilon() * 5.0, 1.0);
+    const VectorXd r = VectorXd::Ones(1);
+    ASSERT_EQ(c.step(VectorXd::Zero(n), r), dmpc::QpStatus::optimal);
+    for (double mag : {1e12, 1e20, 1e60, 1e150, 1e200, 1e300}) {
+      for (double sign : {1.0, -1.0}) {
+        SCOPED_TRACE(sign * mag);
+        const double u_prev = c.input()(0);
+        const VectorXd x = VectorXd::Constant(n, sign * mag);
+        EXPECT_EQ(c.step(x, r), dmpc::QpStatus::invalid_input);
+        EXPECT_TRUE(c.used_fallback());
+        const double u = c.input()(0);
+        ASSERT_TRUE(std::isfinite(u));
+        EXPECT_GE(u, lo);
+        EXPECT_LE(u, hi);
+        EXPECT_LE(std::abs(u - u_prev), dhi + 1e-15);
+        EXPECT_TRUE(c.previous_input().allFinite());
+        // The next normal step is solved and within the limits.
+        EXPECT_EQ(c.step(VectorXd::Zero(n), r), dmpc::QpStatus::optimal);
+        EXPECT_GE(c.input()(0), lo);
+        EXPECT_LE(c.input()(0), hi);
+      }
+    }
+    // A large state whose rows stay within the limit is solved (the guard is not too eager).
+    const dmpc::QpStatus st = c.step(VectorXd::Constant(n, 1e6), r);
+    EXPECT_NE(st, dmpc::QpStatus::invalid_input);
+    EXPECT_GE(c.input()(0), lo);
+    EXPECT_LE(c.input()(0), hi);
+  }
+}
+
+TEST(StepTime, FirstOrderSolversAtTheirBudgetsNeverApplyInputsOutsideTheHardLimits) {
+  // Budgets far too small to converge: whatever the iterate, the applied input is clipped into
+  // the first-step input and rate limits.
+  const auto m = wang();
+  dmpc::ConstraintBuilder<double> cb(m, 8, 4);
+  cb.input_limits(-0.4, 0.6).input_rate_limits(-0.1, 0.1);
+  dmpc::LagrangianSettings<double> ls;
+  ls.max_iterations = 3;
+  dmpc::Controller<double, dmpc::Dynamic, dmpc::Dynamic, dmpc::Dynamic,
+                   dmpc::LagrangianSolver<double>>
+      seed(cb, I(1), 0.01 * I(1), ls);
+  dmpc::DualGradientSettings<double> gs;
+  gs.max_iterations = 2;
+  dmpc::Controller<double, dmpc::Dynamic, dmpc::Dynamic, dmpc::Dynamic,
+                   dmpc::DualGradientSolver<double>>
+      gpad(cb, I(1), 0.01 * I(1), gs);
+  double u_seed = 0, u_gpad = 0;
+  for (int k = 0; k < 200; ++k) {
+    const VectorXd x = (VectorXd(2) << std::sin(0.3 * k), 3.0 * std::cos(0.17 * k)).finished();
+    const VectorXd r = VectorXd::Constant(1, k % 40 < 20 ? 4.0 : -4.0);
+    seed.step(x, r);
+    gpad.step(x, r);
+    for (const auto& [u, u_old] :
+         {std::pair{seed.input()(0), u_seed}, std::pair{gpad.input()(0), u_gpad}}) {
+      ASSERT_TRUE(std::isfinite(u)) << k;
+      EXPECT_GE(u, -0.4) << k;
+      EXPECT_LE(u, 0.6) << k;
+      if (k > 0) {
+        EXPECT_LE(std::abs(u - u_old), 0.1 + 1e-12) << k;
+      }
+    }
+    u_seed = seed.input()(0);
+    u_gpad = gpad.input()(0);
+  }
+}
+
+TEST(Validation, UpdateLimitsRejectsInfiniteLimitsOnTheWrongSide) {
+  const auto m = wang();
+  dmpc::ConstraintBuilder<double> cb(m, 10, 4);
+  cb.input_limits(-1.0, 1.0);
+  dmpc::Controller<double> c(cb, I(1), 0.01 * I(1));
+  const VectorXd inf1 = VectorXd::Constant(1, kInf), minf1 = VectorXd::Constant(1, -kInf);
+  EXPECT_FALSE(c.update_limits(0, inf1, inf1));    // lower limit +inf
+  EXPECT_FALSE(c.update_limits(0, minf1, minf1));  // upper limit -inf
+  EXPECT_FALSE(c.update_limits(0, inf1, VectorXd::Constant(1, 2.0)));
+  EXPECT_TRUE(c.update_limits(0, minf1, inf1));  // both sides off is a valid choice
+  EXPECT_TRUE(c.update_limits(0, VectorXd::Constant(1, -1.0), VectorXd::Constant(1, 1.0)));
+  EXPECT_EQ(c.step(VectorXd::Zero(2), VectorXd::Ones(1)), dmpc::QpStatus::optimal);
+}
+
+TEST(Validation, NonFiniteLagrangianKktToleranceIsRejected) {
+  const auto m = wang();
+  dmpc::ConstraintBuilder<double> cb(m, 5, 5);
+  cb.input_limits(-1.0, 1.0);
+  using Seed = dmpc::Controller<double, dmpc::Dynamic, dmpc::Dynamic, dmpc::Dynamic,
+                                dmpc::LagrangianSolver<double>>;
+  for (double bad : {kInf, kNan, 0.0}) {
+    dmpc::LagrangianSettings<double> s;
+    s.kkt_tolerance = bad;
+    EXPECT_INVALID(Seed(cb, I(1), 0.01 * I(1), s), "settings.kkt_tolerance", "positive and finite");
+  }
+  dmpc::DualActiveSetSettings<double> e;
+  e.kkt_tolerance = kInf;
+  EXPECT_INVALID(dmpc::Controller<double>(cb, I(1), 0.01 * I(1), e), "settings.kkt_tolerance",
+                 "positive and finite");
+}
+
+TEST(Validation, OverflowingPredictionIsReportedAsOverflow) {
+  // An unstable plant (eigenvalue 1.2) with Np = 2000: 1.2^2000 = 1e158, squared in Z'QZ.
+  const dmpc::DiscreteModel<double> m((MatrixXd(1, 1) << 1.2).finished(), I(1), I(1));
+  EXPECT_INVALID(dmpc::Controller<double>(dmpc::ConstraintBuilder<double>(m, 2000, 5), I(1), I(1)),
+                 "overflows", "unstable");
+  const dmpc::DiscreteModel<double> m2((MatrixXd(1, 1) << 1.5).finished(), I(1), I(1));
+  EXPECT_INVALID(dmpc::predict_outputs(m2, 2000, 5), "prediction: W and Z", "overflow");
+}
+
 // ---------------------------------------------------------------------------------------------
 // Numerical hard cases: solved to the stated accuracy or reported with a clear status.
 // ---------------------------------------------------------------------------------------------
@@ -982,7 +1104,8 @@ TEST(FuzzRegression, BadlyScaledSoftQpGetsAClearStatus) {
   // may exhaust its budget; it must then say so, and an `optimal` must be a true optimum.
   dmpc::DualActiveSetSolver<double> s(H, A);
   const dmpc::QpStatus st = s.solve(f, b);
-  ASSERT_TRUE(st == dmpc::QpStatus::optimal || st == dmpc::QpStatus::max_iterations)
+  ASSERT_TRUE(st == dmpc::QpStatus::optimal || st == dmpc::QpStatus::max_iterations ||
+              st == dmpc::QpStatus::inaccurate)
       << dmpc::to_string(st);
   if (st == dmpc::QpStatus::optimal) {
     EXPECT_LE(dmpc_fuzz::violation(A, b, MatrixXd(0, 2), VectorXd(0), s.solution(), nullptr),

@@ -190,8 +190,10 @@ class Controller {
       fU.noalias() += F_r_target_ * r;
     else
       fU.noalias() += cost_.F_r * r;
+    if (!fU.allFinite()) return fallback(QpStatus::invalid_input);  // F_x x or F_r r overflowed
     cons_.rhs(x, u_prev_, b_);
     cons_.eq_rhs(x, beq_);
+    if (!rhs_meaningful()) return fallback(QpStatus::invalid_input);
     status_ = solver_.solve(f_, b_, beq_);
     const bool usable = status_ == QpStatus::optimal ||
                         (status_ == QpStatus::max_iterations &&
@@ -233,6 +235,14 @@ class Controller {
   Index num_active() const { return active_.sum(); }
   /// Status of the last step.
   QpStatus status() const { return status_; }
+  /// \brief Largest |b_i| a step accepts in the constraint rows b = b0 + B_x x + B_u u[k−1]:
+  /// (1e-6/ε) · L, with L the largest finite constant term |b0_i| (the limits). Beyond it the
+  /// rounding of b (ε |b_i|) exceeds 1e-6 of the limits, so the QP can no longer resolve them —
+  /// the state (or u[k−1]) is too large for the problem's scale and the prediction meaningless:
+  /// step() then reports `invalid_input` and applies the fallback, as for a non-finite x.
+  /// ≈ 4.5e9 L in double; +∞ when every limit is 0 (the rows are then homogeneous: only overflow,
+  /// a non-finite b or b_eq, is rejected).
+  Scalar rhs_limit() const { return b_limit_; }
   /// Whether the last step applied the fallback plan instead of a solution.
   bool used_fallback() const { return fallback_; }
   /// Solver iterations of the last step.
@@ -258,7 +268,7 @@ class Controller {
   /// count, or channels × steps (step-major). Only rows that exist can change: a side declared
   /// ±∞ has no row, and setting a side to ±∞ disables its rows until a finite value returns.
   /// Allocation-free and never throws: returns false, changing nothing, for an unknown group,
-  /// a wrong size, NaN, or lo > hi.
+  /// a wrong size, NaN, lo > hi, lo = +∞ or hi = −∞.
   template <typename DL, typename DH>
   bool update_limits(Index group, const Eigen::MatrixBase<DL>& lo,
                      const Eigen::MatrixBase<DH>& hi) {
@@ -274,6 +284,10 @@ class Controller {
       for (Index c = 0; c < q; ++c) {
         const Scalar l = at(lo, j, c), h = at(hi, j, c);
         if (std::isnan(l) || std::isnan(h) || l > h) return false;
+        // A lower limit of +∞ or an upper limit of −∞ admits no point (the builder rejects it).
+        if (l == std::numeric_limits<Scalar>::infinity() ||
+            h == -std::numeric_limits<Scalar>::infinity())
+          return false;
       }
     for (std::size_t i = 0; i < cons_.rows.size(); ++i) {
       const ConstraintRow& r = cons_.rows[i];
@@ -617,6 +631,7 @@ class Controller {
   // ±limit.
   void first_step_limits(Index m) {
     const Scalar inf = std::numeric_limits<Scalar>::infinity();
+    set_rhs_limit();
     u_lo_ = InputVector::Constant(m, -inf);
     u_hi_ = InputVector::Constant(m, inf);
     du_lo_ = InputVector::Constant(m, -inf);
@@ -634,6 +649,25 @@ class Controller {
       else
         lo(r.channel) = std::max(lo(r.channel), -v);
     }
+  }
+
+  // rhs_limit(): (1e-6/ε) L (see its comment).
+  void set_rhs_limit() {
+    Scalar L = 0;
+    for (Index i = 0; i < cons_.b0.size(); ++i)
+      if (std::isfinite(cons_.b0(i))) L = std::max(L, std::abs(cons_.b0(i)));
+    b_limit_ = L > Scalar(0) ? Scalar(1e-6) / Eigen::NumTraits<Scalar>::epsilon() * L
+                             : std::numeric_limits<Scalar>::infinity();
+  }
+
+  // Whether this step's b (rows that exist: finite b0) and b_eq are finite and within
+  // rhs_limit() (O(rows), no allocation).
+  bool rhs_meaningful() const {
+    for (Index i = 0; i < b_.size(); ++i) {
+      if (!std::isfinite(cons_.b0(i))) continue;  // a switched-off row
+      if (!(std::abs(b_(i)) <= b_limit_)) return false;
+    }
+    return beq_.allFinite();
   }
 
   // Applies the first block of U. The applied input is kept inside the hard first-step input
@@ -676,7 +710,8 @@ class Controller {
   Vector f_, b_, beq_, U_, plan_, slack_;
   mutable Vector Y_;             // predicted outputs, computed on demand
   mutable bool Y_valid_ = true;  // Y_ holds W x_last_ + Z U_
-  StateVector x_last_;           // x[k] of the last solved step
+  Scalar b_limit_ = std::numeric_limits<Scalar>::infinity();  // rhs_limit()
+  StateVector x_last_;                                        // x[k] of the last solved step
   InputVector u_, du_, u_prev_;
   InputVector u_lo_, u_hi_, du_lo_, du_hi_;  // first-step limits the fallback clips to
   Eigen::Matrix<int, Dynamic, 1> active_;

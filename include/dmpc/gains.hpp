@@ -70,6 +70,9 @@ void check_condensed_hessian(bool factored, const MatrixX<Scalar>& L, const Matr
                                  "R is too small relative to Z'QZ; increase R or "
                                  "rescale the inputs and outputs") {
   const Index n = H.rows();
+  require(H.allFinite(), cat(who, ": H = R + Z'QZ (eq. (11)) overflows (non-finite entries): ",
+                             "Z'QZ exceeds the floating-point range (an unstable plant over a long "
+                             "horizon, or Q and the units badly scaled); shorten Np or rescale"));
   const Scalar eps = Eigen::NumTraits<Scalar>::epsilon();
   const Scalar hmax = n > 0 ? H.diagonal().cwiseAbs().maxCoeff() : Scalar(0);
   const Scalar lmin = factored && n > 0 ? L.diagonal().minCoeff() : Scalar(0);

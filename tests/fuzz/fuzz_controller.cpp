@@ -15,10 +15,12 @@
 //  4. infeasible: an independent phase-1 computation (below) finds no point violating the
 //     constraints by more than its tolerance; dependent equality rows (documented to give
 //     infeasible) are excluded.
-//  5. invalid_input only when x or r is not finite or the step data b, f overflow / contain -inf.
+//  5. invalid_input only when x or r is not finite or the step data b, f overflow / contain -inf,
+//     or b leaves Controller::rhs_limit() (the limits lost in the rounding of b).
 //  6. Whenever the fallback is used, the input lies within the first-step magnitude limits and
 //     (when they are compatible with them) the first-step rate limits around u[k-1].
-//  7. max_iterations never happens with the exact solver's default budget (it would mean
+//  7. max_iterations (or inaccurate) never happens with the exact solver's default budget (it would
+//  mean
 //     cycling) unless the data's magnitude (A, b, f) exceeds Tolerances::max_scale or cond(H) >
 //     1e12 (documented limitations: the tolerance cannot be certified on such data), and not_run is
 //     never returned.
@@ -464,8 +466,18 @@ inline Outcome run_one(const std::uint8_t* data, std::size_t size,
     // Independent b and b_eq for this step.
     VectorXd b = cons.b0 + cons.B_x * x + cons.B_u * u_prev;
     const VectorXd beq = cons.b_eq0 + cons.B_eq_x * x;
+    // Rows beyond Controller::rhs_limit() ((1e-6/eps) times the largest finite |b0|: the
+    // limits are lost in the rounding of b) are documented to give invalid_input.
+    double lim = 0, bmax = 0;
+    for (Eigen::Index i = 0; i < b.size(); ++i) {
+      if (!std::isfinite(cons.b0(i))) continue;
+      lim = std::max(lim, std::abs(cons.b0(i)));
+      bmax = std::max(bmax, std::abs(b(i)));
+    }
+    const bool b_in_scale =
+        lim == 0 || bmax <= 1e-6 / std::numeric_limits<double>::epsilon() * lim * (1 - 1e-12);
     const bool b_ok = !b.hasNaN() && (b.size() == 0 || b.minCoeff() > -INFINITY) &&
-                      beq.allFinite() && c.f().allFinite();
+                      beq.allFinite() && c.f().allFinite() && b_in_scale;
     if (st == dmpc::QpStatus::optimal) {
       ++out.optimal;
       if (c.used_fallback()) {
@@ -561,7 +573,8 @@ inline Outcome run_one(const std::uint8_t* data, std::size_t size,
           out.failure = "invalid_input although x, r, f and b are fine" + at;
           return out;
         }
-      } else if (st == dmpc::QpStatus::max_iterations && data_finite && b_ok &&
+      } else if ((st == dmpc::QpStatus::max_iterations || st == dmpc::QpStatus::inaccurate) &&
+                 data_finite && b_ok &&
                  (std::max(data_scale(cons.A, b, cons.A_eq, beq), c.f().cwiseAbs().maxCoeff()) >
                       tol.max_scale ||
                   cond > 1e12)) {

@@ -352,9 +352,9 @@ class LagrangianSolver {
     detail::require(
         settings.tolerance >= Scalar(0) && finite(settings.tolerance),
         detail::cat(who, "settings.tolerance: must be >= 0 and finite, got ", settings.tolerance));
-    detail::require(
-        settings.kkt_tolerance > Scalar(0),
-        detail::cat(who, "settings.kkt_tolerance: must be positive, got ", settings.kkt_tolerance));
+    detail::require(settings.kkt_tolerance > Scalar(0) && std::isfinite(settings.kkt_tolerance),
+                    detail::cat(who, "settings.kkt_tolerance: must be positive and finite, got ",
+                                settings.kkt_tolerance));
     settings_ = settings;
     n_ = H.rows();
     m_ = A.rows();

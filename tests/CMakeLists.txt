@@ -124,3 +124,17 @@ add_test(NAME package.add_subdirectory
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/package/run.cmake)
 set_tests_properties(package.find_package package.add_subdirectory PROPERTIES TIMEOUT 600)
 
+# Under the sanitizers (clang, -O1 by the preset) the test programs whose tests run in
+# milliseconds are built at -O0: for them the optimiser is most of the compile time
+# (controller_test: 86 s of CPU at -O1, 33 s at -O0, ASan+UBSan) while their run time stays
+# small; -O0 hides no undefined behaviour. The ones that run long (qp_test's battery,
+# reliability_test's soak, the random place/estimation/GPAD tests) keep -O1: at -O0 qp_test
+# would run 177 s instead of 30 s.
+if(DMPC_SANITIZE)
+  foreach(_t IN ITEMS foundation_test controller_test nonlinear_test tracking_test doc_snippets
+                 readme_snippet controller_probe unconstrained_probe)
+    if(TARGET ${_t})
+      target_compile_options(${_t} PRIVATE -O0)
+    endif()
+  endforeach()
+endif()

@@ -1019,7 +1019,8 @@ TEST(HardCases, LargeDataScaleInfeasibilityGetsAClearStatus) {
       if (k == 20) x(1) += 0.1;
       const dmpc::QpStatus st = c.step(x, VectorXd::Constant(1, 0.5 * s));
       infeasible += st == dmpc::QpStatus::infeasible;
-      budget += st == dmpc::QpStatus::max_iterations;
+      // max_iterations or inaccurate: an honest "not solved" with the fallback applied.
+      budget += st == dmpc::QpStatus::max_iterations || st == dmpc::QpStatus::inaccurate;
       optimal += st == dmpc::QpStatus::optimal;
       EXPECT_EQ(c.used_fallback(), st != dmpc::QpStatus::optimal);
       EXPECT_GE(c.input()(0), -0.2);

@@ -658,6 +658,9 @@ class Controller {
       if (std::isfinite(cons_.b0(i))) L = std::max(L, std::abs(cons_.b0(i)));
     b_limit_ = L > Scalar(0) ? Scalar(1e-6) / Eigen::NumTraits<Scalar>::epsilon() * L
                              : std::numeric_limits<Scalar>::infinity();
+    // b = limits − B_x x − …: exact only to the limits' scale (the exact solver widens each row's
+    // tolerance by primal_tolerance · L; see DualActiveSetSolver::set_rhs_scale).
+    if constexpr (std::is_same_v<Solver, DualActiveSetSolver<Scalar>>) solver_.set_rhs_scale(L);
   }
 
   // Whether this step's b (rows that exist: finite b0) and b_eq are finite and within

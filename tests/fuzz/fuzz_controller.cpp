@@ -92,6 +92,31 @@ class Bytes {
 };
 
 /// Result of the phase-1 computation: the point found and its largest violation.
+/// Largest violation of a row of A z <= b, A_eq z = b_eq in units of the exact solver's own row
+/// tolerance ptol (|a_i| |z| + |b_i| + beta) + 16 eps |b|inf (DualActiveSetSettings,
+/// set_rhs_scale): <= 1 is what its `optimal` promises.
+template <typename C>
+double relative_row_violation(const C& c, const MatrixXd& A, const VectorXd& b,
+                              const MatrixXd& A_eq, const VectorXd& b_eq, const VectorXd& z) {
+  const double ptol = c.solver().settings().primal_tolerance;
+  const double beta = c.solver().rhs_scale();
+  double bmax = 0, rel = 0;
+  for (Eigen::Index i = 0; i < b.size(); ++i)
+    if (std::isfinite(b(i))) bmax = std::max(bmax, std::abs(b(i)));
+  const double zn = z.norm();
+  const double fl = 16 * std::numeric_limits<double>::epsilon() * bmax;
+  for (Eigen::Index i = 0; i < b.size(); ++i) {
+    if (!std::isfinite(b(i))) continue;
+    const double v = A.row(i).dot(z) - b(i);
+    rel = std::max(rel, v / (ptol * (A.row(i).norm() * zn + std::abs(b(i)) + beta) + fl));
+  }
+  for (Eigen::Index i = 0; i < b_eq.size(); ++i) {
+    const double v = std::abs(A_eq.row(i).dot(z) - b_eq(i));
+    rel = std::max(rel, v / (ptol * (A_eq.row(i).norm() * zn + std::abs(b_eq(i))) + fl));
+  }
+  return rel;
+}
+
 struct Phase1 {
   VectorXd z;
   double violation = 0;  ///< max( max_i (A z − b)_i^+, |A_eq z − b_eq|inf ) at z
@@ -500,7 +525,11 @@ inline Outcome run_one(const std::uint8_t* data, std::size_t size,
                              cons.A_eq.cwiseAbs().transpose() * s.eq_multipliers().cwiseAbs();
       const double fwd = 10.0 * cond * 2.220446049250313e-16 * terms.maxCoeff();
       const bool stat_ok = rel.stationarity <= kkt_tol || ab.stationarity <= fwd;
-      if (!(ab.primal_infeasibility <= tol.primal * scale) || !stat_ok ||
+      // Rows: the absolute check, or the exact solver's documented per-row relative promise.
+      const bool prim_ok =
+          ab.primal_infeasibility <= tol.primal * scale ||
+          relative_row_violation(c, cons.A, c.b(), cons.A_eq, beq, s.solution()) <= 1.0 + 1e-6;
+      if (!prim_ok || !stat_ok ||
           !(rel.dual_infeasibility <= kkt_tol) || !(rel.complementarity <= kkt_tol)) {
         out.H = H, out.A = cons.A, out.A_eq = cons.A_eq, out.f = c.f(), out.b = c.b();
         out.b_eq = beq, out.z = s.solution(), out.mu = s.multipliers();
@@ -559,7 +588,11 @@ inline Outcome run_one(const std::uint8_t* data, std::size_t size,
           const Phase1 ph = phase1(cons.A, b, cons.A_eq, beq);
           // Only where the solver's absolute primal tolerance (1e-10) is above the rounding
           // level of the data (scale · eps): beyond tol.max_scale it cannot certify anything.
-          if (ph.scale <= tol.max_scale && ph.violation <= tol.feasible) {
+          // A point proves feasibility only if it meets every row well inside the exact
+          // solver's own (relative) row tolerance (see relative_row_violation); a QP infeasible
+          // by less than the data's own rounding scale may be reported either way.
+          const double rel = relative_row_violation(c, cons.A, b, cons.A_eq, beq, ph.z);
+          if (ph.scale <= tol.max_scale && ph.violation <= tol.feasible && rel <= 0.1) {
             out.H = H, out.A = cons.A, out.A_eq = cons.A_eq, out.f = c.f(), out.b = b;
             out.b_eq = beq, out.z = ph.z;
             out.failure = "infeasible, but phase 1 found a point violating by " +

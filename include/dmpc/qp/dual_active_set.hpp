@@ -44,9 +44,10 @@ struct DualActiveSetSettings {
   /// Budget of active-set changes (one constraint added or dropped = one iteration) per solve.
   int max_iterations = 1000;
   /// Relative primal tolerance: row i holds when (A U - b)_i <= primal_tolerance * (|a_i| |U| +
-  /// |b_i|) + 16 eps |b|inf (Euclidean norms: the size of the rounding in a_i'U and b_i, so the
-  /// test does not change when a row or the data is scaled; the last term, over the finite
-  /// entries of b, is the rounding level of the data). An active row must meet it on both
+  /// |b_i| + beta) + 16 eps |b|inf (Euclidean norms: the size of the rounding in a_i'U and b_i,
+  /// so the test does not change when a row or the data is scaled; the last term, over the
+  /// finite entries of b, is the rounding level of the data; beta is the scale of the data b was
+  /// computed from, see DualActiveSetSolver::set_rhs_scale, 0 unless a caller sets it). An active row must meet it on both
   /// sides, |a_i'U - b_i| <= the same bound; equalities meet primal_tolerance * (|a_i| |U| +
   /// |b_eq,i|) on both sides.
   Scalar primal_tolerance = detail::default_primal_tolerance<Scalar>();
@@ -425,6 +426,16 @@ class DualActiveSetSolver {
     H_ = H;
     return true;
   }
+  /// \brief Magnitude beta >= 0 of the constant data the right-hand sides b are formed from
+  /// (0 by default): every row's tolerance gains primal_tolerance * beta. A caller whose b is
+  /// computed by cancellation — the `Controller` forms b = limits − B_x x, and passes its largest
+  /// finite limit — knows that b is exact only to that scale, so a row 0 <= 1e-14 (formed as
+  /// 0.3 − 0.3) is not called violated, nor the QP infeasible. Ignored if negative or not finite.
+  void set_rhs_scale(Scalar beta) {
+    if (beta >= Scalar(0) && std::isfinite(static_cast<double>(beta))) rhs_scale_ = beta;
+  }
+  /// The beta of set_rhs_scale().
+  Scalar rhs_scale() const { return rhs_scale_; }
   /// Settings in use.
   const Settings& settings() const { return settings_; }
   /// Number of variables n, inequality rows m, equality rows m_eq.
@@ -655,7 +666,8 @@ class DualActiveSetSolver {
       if (std::isnan(bi) || bi == -inf) return false;
       if (bi != inf) bmax = std::max(bmax, std::abs(bi));
     }
-    floor_ = Scalar(16) * Eigen::NumTraits<Scalar>::epsilon() * bmax;
+    floor_ = Scalar(16) * Eigen::NumTraits<Scalar>::epsilon() * bmax +
+             settings_.primal_tolerance * rhs_scale_;
     for (Eigen::Index i = 0; i < me_; ++i)
       if (!std::isfinite(b_eq(i))) return false;
     return true;
@@ -1145,7 +1157,12 @@ class DualActiveSetSolver {
       }
     }
     const Scalar ktol = settings_.kkt_tolerance;
-    const bool ok = g_.cwiseAbs().maxCoeff() <= ktol * sa && gap < -ktol * sb;
+    // The gap must also exceed what the rows' tolerance floor allows (sum of y_i floor_): a QP
+    // infeasible by less than that is feasible within the tolerance.
+    Scalar ysum = 0;
+    for (Eigen::Index i = 0; i < m_; ++i) ysum += y_(i);
+    const bool ok = g_.cwiseAbs().maxCoeff() <= ktol * sa &&
+                    gap < -std::max(ktol * sb, ysum * floor_);
     if (ok) return fail_infeasible();
     y_.setZero();
     yeq_.setZero();
@@ -1182,7 +1199,8 @@ class DualActiveSetSolver {
   Vector inv_norm_, coef_, v_, d_, z_, r_, w_, u_, U_, f_, mu_, lambda_;
   Vector b_, bw_, s_, score_;      // b, b with active rows at +inf, A U - bw, scaled violation
   Vector nrm_, eq_nrm_;            // |a_i|, |a_eq,i| (Euclidean norms)
-  Scalar floor_ = 0;               // 16 eps |b|inf: the rounding level of the data
+  Scalar floor_ = 0;               // 16 eps |b|inf + ptol rhs_scale_: the data's rounding level
+  Scalar rhs_scale_ = 0;           // set_rhs_scale()
   Vector g_;                       // stationarity / certificate residual (n)
   Vector y_, yeq_;                 // Farkas certificate of the last infeasible solve
   IndexVector idx_;                // row i of A U is coef_i * v_(idx_i), v_ = [Dt_'U; U]

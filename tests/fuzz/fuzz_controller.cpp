@@ -529,8 +529,8 @@ inline Outcome run_one(const std::uint8_t* data, std::size_t size,
       const bool prim_ok =
           ab.primal_infeasibility <= tol.primal * scale ||
           relative_row_violation(c, cons.A, c.b(), cons.A_eq, beq, s.solution()) <= 1.0 + 1e-6;
-      if (!prim_ok || !stat_ok ||
-          !(rel.dual_infeasibility <= kkt_tol) || !(rel.complementarity <= kkt_tol)) {
+      if (!prim_ok || !stat_ok || !(rel.dual_infeasibility <= kkt_tol) ||
+          !(rel.complementarity <= kkt_tol)) {
         out.H = H, out.A = cons.A, out.A_eq = cons.A_eq, out.f = c.f(), out.b = c.b();
         out.b_eq = beq, out.z = s.solution(), out.mu = s.multipliers();
         out.lambda = s.eq_multipliers();

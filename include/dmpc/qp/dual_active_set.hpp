@@ -47,9 +47,9 @@ struct DualActiveSetSettings {
   /// |b_i| + beta) + 16 eps |b|inf (Euclidean norms: the size of the rounding in a_i'U and b_i,
   /// so the test does not change when a row or the data is scaled; the last term, over the
   /// finite entries of b, is the rounding level of the data; beta is the scale of the data b was
-  /// computed from, see DualActiveSetSolver::set_rhs_scale, 0 unless a caller sets it). An active row must meet it on both
-  /// sides, |a_i'U - b_i| <= the same bound; equalities meet primal_tolerance * (|a_i| |U| +
-  /// |b_eq,i|) on both sides.
+  /// computed from, see DualActiveSetSolver::set_rhs_scale, 0 unless a caller sets it). An active
+  /// row must meet it on both sides, |a_i'U - b_i| <= the same bound; equalities meet
+  /// primal_tolerance * (|a_i| |U| + |b_eq,i|) on both sides.
   Scalar primal_tolerance = detail::default_primal_tolerance<Scalar>();
   /// Relative tolerance of the checks made before `optimal` is returned: stationarity
   /// |HU + f + A'mu + A_eq'lambda|inf <= kkt_tolerance * S and every multiplier
@@ -1161,8 +1161,8 @@ class DualActiveSetSolver {
     // infeasible by less than that is feasible within the tolerance.
     Scalar ysum = 0;
     for (Eigen::Index i = 0; i < m_; ++i) ysum += y_(i);
-    const bool ok = g_.cwiseAbs().maxCoeff() <= ktol * sa &&
-                    gap < -std::max(ktol * sb, ysum * floor_);
+    const bool ok =
+        g_.cwiseAbs().maxCoeff() <= ktol * sa && gap < -std::max(ktol * sb, ysum * floor_);
     if (ok) return fail_infeasible();
     y_.setZero();
     yeq_.setZero();

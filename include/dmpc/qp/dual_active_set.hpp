@@ -160,10 +160,7 @@ class DualActiveSetSolver {
       certified_ = false;
     }
     const Scalar ptol = settings_.primal_tolerance;
-    // Each row's tolerance is ptol (|a_i| |U| + |b_i|) plus floor_ = 16 eps |b|inf, the rounding
-    // level of the data (a right-hand side formed by cancellation, as b_i = limit - (W x)_i ≈ 0
-    // in MPC, is exact only to that; a zero row 0 <= -1e-17 is then not called infeasible).
-    // valid_input() found |b|inf.
+    // Row tolerances: row_tolerance() (floor_ was set by valid_input()).
     if (eq_dependent_ && !dependent_equalities_consistent(b_eq)) return fail_infeasible();
     if (!settings_.warm_start || !warm_valid_) {
       cold_reset();
@@ -172,8 +169,7 @@ class DualActiveSetSolver {
       rebuild_factorization();
     }
     const Scalar inf = std::numeric_limits<Scalar>::infinity();
-    bw_ = b_;
-    for (Eigen::Index k = qe_; k < q_; ++k) bw_(active_(k)) = inf;
+    reset_bw();
     // Rows switched off (b = +inf) leave the warm working set.
     for (Eigen::Index k = q_ - 1; k >= qe_; --k)
       if (b_(active_(k)) == inf) drop(k, false);
@@ -199,7 +195,7 @@ class DualActiveSetSolver {
           const Eigen::Index i = cand_(c);
           if (is_active_[static_cast<std::size_t>(i)]) continue;
           const Scalar v = row_times_U(i) - b_(i);
-          if (!(v > ptol * std::abs(b_(i)) + tu * nrm_(i) + floor_)) continue;
+          if (!(v > row_tolerance(i, tu))) continue;
           cand_(kept++) = static_cast<int>(i);
           const Scalar score = v * inv_norm_(i);
           if (score > best) {
@@ -1042,6 +1038,20 @@ class DualActiveSetSolver {
     ncand = 0;
   }
 
+  // Tolerance of inequality row i at a point with ptol |U| = tu: ptol (|a_i| |U| + |b_i|) +
+  // floor_, floor_ = 16 eps |b|inf + ptol rhs_scale_ (see DualActiveSetSettings). The same
+  // threshold, vectorised, is in gather_violations().
+  Scalar row_tolerance(Eigen::Index i, Scalar tu) const {
+    return settings_.primal_tolerance * std::abs(b_(i)) + tu * nrm_(i) + floor_;
+  }
+
+  // bw_ = b_ with the active inequality rows at +inf (they are held by the factor).
+  void reset_bw() {
+    bw_ = b_;
+    for (Eigen::Index k = qe_; k < q_; ++k)
+      bw_(active_(k)) = std::numeric_limits<Scalar>::infinity();
+  }
+
   // Euclidean norm of the row at active position k (equalities first).
   Scalar active_norm(Eigen::Index k) const {
     return k < qe_ ? eq_nrm_(active_(k)) : nrm_(active_(k));
@@ -1069,8 +1079,7 @@ class DualActiveSetSolver {
       const Eigen::Index i = active_(k);
       const bool eq = k < qe_;
       const Scalar v = eq ? Scalar(Aeq_.row(i).dot(U_)) - b_eq(i) : row_times_U(i) - b_(i);
-      const Scalar tol = eq ? ptol * std::abs(b_eq(i)) + tu * eq_nrm_(i)
-                            : ptol * std::abs(b_(i)) + tu * nrm_(i) + floor_;
+      const Scalar tol = eq ? ptol * std::abs(b_eq(i)) + tu * eq_nrm_(i) : row_tolerance(i, tu);
       if (!(std::abs(v) <= tol)) return Check::primal;
     }
     if (eq_dependent_) {  // implied equality rows (consistent data) must hold as well
@@ -1115,9 +1124,7 @@ class DualActiveSetSolver {
     }
     if (c == Check::stationarity) {
       rebuild_factorization();
-      bw_ = b_;
-      for (Eigen::Index k = qe_; k < q_; ++k)
-        bw_(active_(k)) = std::numeric_limits<Scalar>::infinity();
+      reset_bw();
     }
     start_from_working_set(b_eq);
     refine_working_set(b_eq);

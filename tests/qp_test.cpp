@@ -1125,6 +1125,14 @@ double bfloor(const Qp& q) {
   return 16 * std::numeric_limits<double>::epsilon() * bmax / 1e-10;
 }
 
+// The factor of |a_i| in the solver's row tolerance, in units of primal_tolerance (1e-10):
+// |U| + 16 eps |f|inf / max H_ii / 1e-10 (recomputed from the data, see
+// DualActiveSetSettings::primal_tolerance).
+double u_scale(const Qp& q, const Vec& U) {
+  return U.norm() + 16 * std::numeric_limits<double>::epsilon() * inf_norm(q.f) /
+                        q.H.diagonal().maxCoeff() / 1e-10;
+}
+
 // --- reliability battery (issue: statuses that are always true) ----------------------------
 // Random strictly convex QPs by family, each solved cold and then warm after a perturbation.
 // A status is checked against what is known by construction and by independent evaluation:
@@ -1308,7 +1316,8 @@ std::string check_status(const BatteryQp& bq, const Solver& s, QpStatus st, Batt
   const double ptol = s.settings().primal_tolerance;
   double worst_row = 0;
   for (Eigen::Index i = 0; i < q.A.rows(); ++i) {
-    const double scale = q.A.row(i).norm() * s.solution().norm() + std::abs(q.b(i)) + bfloor(q);
+    const double scale =
+        q.A.row(i).norm() * u_scale(q, s.solution()) + std::abs(q.b(i)) + bfloor(q);
     worst_row = std::max(worst_row, (q.A.row(i).dot(s.solution()) - q.b(i)) / (ptol * scale));
   }
   if (st == QpStatus::optimal) {
@@ -1327,7 +1336,8 @@ std::string check_status(const BatteryQp& bq, const Solver& s, QpStatus st, Batt
     double worst_active = 0;
     for (Eigen::Index i = 0; i < q.A.rows(); ++i) {
       if (s.multipliers()(i) == 0.0) continue;
-      const double scale = q.A.row(i).norm() * s.solution().norm() + std::abs(q.b(i)) + bfloor(q);
+      const double scale =
+          q.A.row(i).norm() * u_scale(q, s.solution()) + std::abs(q.b(i)) + bfloor(q);
       worst_active =
           std::max(worst_active, std::abs(q.A.row(i).dot(s.solution()) - q.b(i)) / (ptol * scale));
     }
@@ -1457,7 +1467,7 @@ FileQp load_qp(const std::string& name) {
 }
 
 // What `optimal` promises (DualActiveSetSettings): stationarity and multiplier signs relative
-// as kkt_residuals_relative, every row within primal_tolerance * (|a_i| |U| + |b_i|), active
+// as kkt_residuals_relative, every row within primal_tolerance * (|a_i| |U|_s + |b_i|), active
 // rows on both sides.
 void expect_optimal_promise(const Qp& q, const Solver& s) {
   const auto k = rel_kkt(q, s);
@@ -1466,7 +1476,8 @@ void expect_optimal_promise(const Qp& q, const Solver& s) {
   const double ptol = s.settings().primal_tolerance;
   for (Eigen::Index i = 0; i < q.A.rows(); ++i) {
     if (q.b(i) == kInf) continue;
-    const double scale = q.A.row(i).norm() * s.solution().norm() + std::abs(q.b(i)) + bfloor(q);
+    const double scale =
+        q.A.row(i).norm() * u_scale(q, s.solution()) + std::abs(q.b(i)) + bfloor(q);
     const double g = q.A.row(i).dot(s.solution()) - q.b(i);
     EXPECT_LE(g, ptol * scale) << "row " << i;
     if (s.multipliers()(i) > 0) {
@@ -1474,7 +1485,7 @@ void expect_optimal_promise(const Qp& q, const Solver& s) {
     }
   }
   for (Eigen::Index i = 0; i < q.Aeq.rows(); ++i) {
-    const double scale = q.Aeq.row(i).norm() * s.solution().norm() + std::abs(q.beq(i));
+    const double scale = q.Aeq.row(i).norm() * u_scale(q, s.solution()) + std::abs(q.beq(i));
     EXPECT_LE(std::abs(q.Aeq.row(i).dot(s.solution()) - q.beq(i)), ptol * scale) << "eq " << i;
   }
 }
@@ -1551,6 +1562,35 @@ TEST(ReliabilityFiles, ScaledCopiesOfTwoDirectionsAreFeasible) {
   const auto k = dmpc::kkt_residuals_relative(H, f, A, b, Mat(0, 2), none, s.solution(),
                                               s.multipliers(), none);
   EXPECT_LE(k.max(), 1e-9) << describe(k);
+}
+
+TEST(ReliabilityFiles, InputsPinnedAtZeroAreOptimal) {
+  // Fuzz finding (Controller, Δu form with min = max = 0 on the input): A U <= 0 with the rows
+  // ±(cumulative sums), so the optimum is U = 0 with every row active. A row tolerance
+  // proportional to |U| alone could not be met there (refinement only shrinks U to 1e-48);
+  // was `inaccurate` cold and warm.
+  Mat H(4, 4);
+  H << 57.1028938374068, 19.7358347447591, 11.3448765750224, -26.6664135331451, 19.7358347447591,
+      46.2600748353512, 10.4713440031276, -21.9489037273714, 11.3448765750224, 10.4713440031276,
+      38.344163974393, -17.1402179373397, -26.666413533145, -21.9489037273714, -17.1402179373397,
+      44.2299185955079;
+  Vec f(4);
+  f << 68.6336312124307, 45.1336862643666, 23.731222470739, -74.3391281761218;
+  Mat A = Mat::Zero(8, 4);
+  for (Eigen::Index j = 0; j < 4; ++j) {
+    A.row(2 * j).head(j + 1).setConstant(-1.0);
+    A.row(2 * j + 1).head(j + 1).setConstant(1.0);
+  }
+  Qp q;
+  q.H = H, q.f = f, q.A = A, q.b = Vec::Zero(8), q.Aeq = Mat(0, 4), q.beq = Vec(0);
+  Solver s(q.H, q.A);
+  for (int pass = 0; pass < 3; ++pass) {  // cold, warm, warm after another f
+    if (pass == 2) s.solve(Vec(-f), q.b);
+    SCOPED_TRACE("pass " + std::to_string(pass));
+    ASSERT_EQ(s.solve(q.f, q.b), QpStatus::optimal);
+    EXPECT_LE(inf_norm(s.solution()), 1e-14);
+    expect_optimal_promise(q, s);
+  }
 }
 
 namespace {}  // namespace

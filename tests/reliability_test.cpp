@@ -1037,6 +1037,24 @@ TEST(HardCases, LargeDataScaleInfeasibilityGetsAClearStatus) {
   }
 }
 
+// tests/fuzz/corpus/finding_inputs_pinned_at_zero (fuzzer, CI seed 1, invariant 7): Δu form
+// with the input pinned by min = max = 0; the QP's optimum is U = 0 with every row active and
+// was `inaccurate` (see ReliabilityFiles.InputsPinnedAtZeroAreOptimal in qp_test).
+TEST(FuzzRegression, InputsPinnedAtZeroReproducer) {
+  const dmpc_fuzz::Outcome o =
+      replay({16,  0,   2,   0,   0,   7,   3,   214, 189, 163, 64,  27,  233, 200, 203, 204,
+              201, 53,  246, 205, 31,  97,  34,  106, 225, 83,  1,   0,   0,   0,   0,   0,
+              0,   9,   13,  36,  106, 192, 76,  129, 177, 186, 242, 62,  59,  249, 238, 245,
+              133, 187, 85,  182, 114, 168, 114, 99,  122, 205, 116, 102, 252, 182, 14,  14,
+              143, 241, 132, 99,  176, 228, 178, 186, 41,  112, 52,  116, 240, 100, 172, 104,
+              247, 0,   245, 176, 43,  61,  198, 102, 244, 91,  222, 170, 44,  202, 237, 205,
+              43,  81,  87,  65,  14,  77,  238, 74,  242, 179, 79,  67,  10,  7,   52});
+  EXPECT_TRUE(o.failure.empty()) << o.failure;
+  EXPECT_TRUE(o.built);
+  EXPECT_GT(o.optimal, 0);
+  EXPECT_EQ(o.other, 0);
+}
+
 // A bounded in-suite fuzz: 150 deterministic pseudo-random inputs through the fuzzer's own
 // invariants (so the suite checks them without clang/libFuzzer). The known finding of
 // LimitMinPlusInfOrMaxMinusInfIsRejected is tracked there, not here.

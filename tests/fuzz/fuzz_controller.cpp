@@ -103,8 +103,11 @@ double relative_row_violation(const C& c, const MatrixXd& A, const VectorXd& b,
   double bmax = 0, rel = 0;
   for (Eigen::Index i = 0; i < b.size(); ++i)
     if (std::isfinite(b(i))) bmax = std::max(bmax, std::abs(b(i)));
-  const double zn = z.norm();
-  const double fl = 16 * std::numeric_limits<double>::epsilon() * bmax;
+  // The rounding level of U: 16 eps |f|inf / max H_ii (DualActiveSetSettings::primal_tolerance).
+  const double eps16 = 16 * std::numeric_limits<double>::epsilon();
+  const MatrixXd H = c.qp_hessian();
+  const double zn = z.norm() + eps16 * c.f().cwiseAbs().maxCoeff() / H.diagonal().maxCoeff() / ptol;
+  const double fl = eps16 * bmax;
   for (Eigen::Index i = 0; i < b.size(); ++i) {
     if (!std::isfinite(b(i))) continue;
     const double v = A.row(i).dot(z) - b(i);

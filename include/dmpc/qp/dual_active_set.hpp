@@ -44,12 +44,14 @@ struct DualActiveSetSettings {
   /// Budget of active-set changes (one constraint added or dropped = one iteration) per solve.
   int max_iterations = 1000;
   /// Relative primal tolerance: row i holds when (A U - b)_i <= primal_tolerance * (|a_i| |U| +
-  /// |b_i| + beta) + 16 eps |b|inf (Euclidean norms: the size of the rounding in a_i'U and b_i,
-  /// so the test does not change when a row or the data is scaled; the last term, over the
-  /// finite entries of b, is the rounding level of the data; beta is the scale of the data b was
-  /// computed from, see DualActiveSetSolver::set_rhs_scale, 0 unless a caller sets it). An active
-  /// row must meet it on both sides, |a_i'U - b_i| <= the same bound; equalities meet
-  /// primal_tolerance * (|a_i| |U| + |b_eq,i|) on both sides.
+  /// |b_i| + beta) + 16 eps (|b|inf + |a_i| |f|inf / max H_ii) (Euclidean norms: the size of the
+  /// rounding in a_i'U and b_i, so the test does not change when a row or the data is scaled;
+  /// the last term is the rounding level of the data, over the finite entries of b, and of U,
+  /// which is formed from terms of the size of H^{-1} f — it lets an optimum U = 0 on rows
+  /// 0 <= 0 pass; beta is the scale of the data b was computed from, see
+  /// DualActiveSetSolver::set_rhs_scale, 0 unless a caller sets it). An active row must meet it
+  /// on both sides, |a_i'U - b_i| <= the same bound; equalities meet
+  /// primal_tolerance * (|a_i| |U| + |b_eq,i|) + 16 eps |a_i| |f|inf / max H_ii on both sides.
   Scalar primal_tolerance = detail::default_primal_tolerance<Scalar>();
   /// Relative tolerance of the checks made before `optimal` is returned: stationarity
   /// |HU + f + A'mu + A_eq'lambda|inf <= kkt_tolerance * S and every multiplier
@@ -159,8 +161,7 @@ class DualActiveSetSolver {
       yeq_.setZero();
       certified_ = false;
     }
-    const Scalar ptol = settings_.primal_tolerance;
-    // Row tolerances: row_tolerance() (floor_ was set by valid_input()).
+    // Row tolerances: row_tolerance(), u_tolerance() (floor_, f_floor_ set by valid_input()).
     if (eq_dependent_ && !dependent_equalities_consistent(b_eq)) return fail_infeasible();
     if (!settings_.warm_start || !warm_valid_) {
       cold_reset();
@@ -188,7 +189,7 @@ class DualActiveSetSolver {
       Eigen::Index p = -1;
       Scalar sp = 0;  // violation of row p, tracked along the steps
       if (ncand > 0) {
-        const Scalar tu = ptol * U_.norm();
+        const Scalar tu = u_tolerance();
         Scalar best = 0;
         Eigen::Index kept = 0;
         for (Eigen::Index c = 0; c < ncand; ++c) {
@@ -213,7 +214,7 @@ class DualActiveSetSolver {
         if (m_ > 0) {
           if (k_ > 0) directions_times_U();
           v_.tail(n_) = U_;
-          gather_violations(ptol * U_.norm());
+          gather_violations(u_tolerance());
           top = score_.maxCoeff(&p);
         }
         if (!(top > Scalar(0))) {
@@ -494,6 +495,7 @@ class DualActiveSetSolver {
     H_ = H;
     Matrix L = H_;  // Cholesky factor H = L L' (lower triangle)
     const Scalar hmax = H_.diagonal().cwiseAbs().maxCoeff();
+    hmax_ = hmax;
     bool pd = detail::cholesky_in_place(L);
     if (pd) {
       const Scalar lmin = L.diagonal().minCoeff();
@@ -557,6 +559,7 @@ class DualActiveSetSolver {
           lmin > Scalar(0) && lmin * lmin > Scalar(n_) * Eigen::NumTraits<Scalar>::epsilon() * hmax;
     }
     if (!pd) return false;
+    hmax_ = hmax;
     J_.setIdentity();
     detail::solve_lower_transpose_in_place(R_, J_);
     R_.setZero();
@@ -649,12 +652,17 @@ class DualActiveSetSolver {
     return true;
   }
 
-  // Also sets floor_ = 16 eps |b|inf over the finite entries of b.
+  // Also sets floor_ = 16 eps |b|inf over the finite entries of b + ptol rhs_scale_, and
+  // f_floor_ = 16 eps |f|inf / max H_ii (see u_tolerance()).
   bool valid_input(const Eigen::Ref<const Vector>& f, const Eigen::Ref<const Vector>& b,
                    const Eigen::Ref<const Vector>& b_eq) {
     if (f.size() != n_ || b.size() != m_ || b_eq.size() != me_) return false;
-    for (Eigen::Index i = 0; i < n_; ++i)
+    Scalar fmax = 0;
+    for (Eigen::Index i = 0; i < n_; ++i) {
       if (!std::isfinite(f(i))) return false;
+      fmax = std::max(fmax, std::abs(f(i)));
+    }
+    f_floor_ = Scalar(16) * Eigen::NumTraits<Scalar>::epsilon() * fmax / hmax_;
     const Scalar inf = std::numeric_limits<Scalar>::infinity();
     Scalar bmax = 0;
     for (Eigen::Index i = 0; i < m_; ++i) {
@@ -891,8 +899,8 @@ class DualActiveSetSolver {
 
   // s_ = A U - bw_ from v_ = [Dt_'U; U] (a gather) and, in the same pass, score_ = s_ / |a_i|
   // where s_ exceeds the row's relative tolerance ptol |bw_i| + tu |a_i| + floor_ (tu = ptol
-  // |U|), 0 elsewhere (active rows have bw_ = +inf: s_ = -inf, score 0). Restrict lets the
-  // compiler vectorize it.
+  // U_.norm() + f_floor_, see u_tolerance()), 0 elsewhere (active rows have bw_ = +inf: s_ = -inf,
+  // score 0). Restrict lets the compiler vectorize it.
   void gather_violations(Scalar tu) {
     const Scalar* __restrict src = v_.data();
     const int* __restrict idx = idx_.data();
@@ -1038,7 +1046,14 @@ class DualActiveSetSolver {
     ncand = 0;
   }
 
-  // Tolerance of inequality row i at a point with ptol |U| = tu: ptol (|a_i| |U| + |b_i|) +
+  // The factor of |a_i| in the rows' tolerances: ptol |U| + 16 eps |f|inf / max H_ii. The
+  // second term is the rounding level of U itself (U is formed from terms of the size of
+  // H^{-1} f, which cancel when the optimum is U = 0, e.g. every input pinned at a zero limit):
+  // without it a row 0 <= 0 at U ~ 1e-17 would need |a_i'U| <= ptol |a_i| |U|, which
+  // refinement cannot reach (it only shrinks U, to 1e-48).
+  Scalar u_tolerance() const { return settings_.primal_tolerance * U_.norm() + f_floor_; }
+
+  // Tolerance of inequality row i at a point with u_tolerance() = tu: ptol (|a_i| |U| + |b_i|) +
   // floor_, floor_ = 16 eps |b|inf + ptol rhs_scale_ (see DualActiveSetSettings). The same
   // threshold, vectorised, is in gather_violations().
   Scalar row_tolerance(Eigen::Index i, Scalar tu) const {
@@ -1074,7 +1089,7 @@ class DualActiveSetSolver {
   // nonnegative and stationarity within kkt_tolerance relative to S (see Settings).
   Check verify(const Eigen::Ref<const Vector>& b_eq) {
     const Scalar ptol = settings_.primal_tolerance, ktol = settings_.kkt_tolerance;
-    const Scalar tu = ptol * U_.norm();
+    const Scalar tu = u_tolerance();
     for (Eigen::Index k = 0; k < q_; ++k) {
       const Eigen::Index i = active_(k);
       const bool eq = k < qe_;
@@ -1208,6 +1223,7 @@ class DualActiveSetSolver {
   Vector nrm_, eq_nrm_;            // |a_i|, |a_eq,i| (Euclidean norms)
   Scalar floor_ = 0;               // 16 eps |b|inf + ptol rhs_scale_: the data's rounding level
   Scalar rhs_scale_ = 0;           // set_rhs_scale()
+  Scalar hmax_ = 1, f_floor_ = 0;  // max H_ii; 16 eps |f|inf / hmax_ (see u_tolerance())
   Vector g_;                       // stationarity / certificate residual (n)
   Vector y_, yeq_;                 // Farkas certificate of the last infeasible solve
   IndexVector idx_;                // row i of A U is coef_i * v_(idx_i), v_ = [Dt_'U; U]

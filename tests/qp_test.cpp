@@ -1304,6 +1304,7 @@ BatteryQp make_battery_qp(Rng& r, Family fam) {
 
 struct BatteryCount {
   int tried = 0, optimal = 0, infeasible = 0, other = 0, other_low = 0;
+  int at_rounding_level = 0;  // optimal with stationarity at H U's rounding level (any cond)
   double worst_kkt = 0, worst_kkt_above_1e8 = 0;
 };
 
@@ -1331,8 +1332,23 @@ std::string check_status(const BatteryQp& bq, const Solver& s, QpStatus st, Batt
     if (k.dual_infeasibility > 1e-9) return "optimal with a negative multiplier";
     // Stationarity and the sign of the multipliers relative as kkt_residuals_relative; the rows
     // (and so complementarity) by the per-row promise above, which is what rounding allows.
-    if (bq.cond <= 1e8 && std::max(k.stationarity, k.dual_infeasibility) > 1e-9)
-      return "optimal with relative KKT " + describe(k);
+    // Where H U cancels (nearly flat directions of H) the solver may accept, after its repairs,
+    // the rounding level of H U, 16 eps |H|inf |U|inf (DualActiveSetSettings::kkt_tolerance):
+    // such solves are counted, and must meet that level as evaluated here (twice the solver's
+    // floor: this evaluation rounds as well).
+    if (std::max(k.stationarity, k.dual_infeasibility) > 1e-9) {
+      if (k.dual_infeasibility > 1e-9) return "optimal with relative KKT " + describe(k);
+      const Vec g = q.H * s.solution() + q.f + q.A.transpose() * s.multipliers() +
+                    q.Aeq.transpose() * s.eq_multipliers();
+      const double S = std::max({inf_norm(q.H * s.solution()), inf_norm(q.f),
+                                 inf_norm(q.A.transpose() * s.multipliers()),
+                                 inf_norm(q.Aeq.transpose() * s.eq_multipliers())});
+      const double hinf = q.H.cwiseAbs().rowwise().sum().maxCoeff();
+      const double floor =
+          32 * std::numeric_limits<double>::epsilon() * hinf * inf_norm(s.solution());
+      if (inf_norm(g) > 1e-9 * S + floor) return "optimal with relative KKT " + describe(k);
+      ++c.at_rounding_level;
+    }
     double worst_active = 0;
     for (Eigen::Index i = 0; i < q.A.rows(); ++i) {
       if (s.multipliers()(i) == 0.0) continue;
@@ -1386,10 +1402,10 @@ void run_family(Family fam, int count, unsigned seed) {
     if (!w.empty()) wrong.push_back("trial " + std::to_string(t) + " warm: " + w);
   }
   std::printf(
-      "battery %-16s tried %5d optimal %5d infeasible %4d other %3d (%d at cond <= 1e8) "
-      "wrong %zu  worst KKT %.1e (cond <= 1e8) %.1e (above)\n",
-      family_name(fam), c.tried, c.optimal, c.infeasible, c.other, c.other_low, wrong.size(),
-      c.worst_kkt, c.worst_kkt_above_1e8);
+      "battery %-16s tried %5d optimal %5d (%d at H U's rounding level) infeasible %4d other %3d "
+      "(%d at cond <= 1e8) wrong %zu  worst KKT %.1e (cond <= 1e8) %.1e (above)\n",
+      family_name(fam), c.tried, c.optimal, c.at_rounding_level, c.infeasible, c.other, c.other_low,
+      wrong.size(), c.worst_kkt, c.worst_kkt_above_1e8);
   for (std::size_t i = 0; i < std::min<std::size_t>(wrong.size(), 5); ++i)
     ADD_FAILURE() << family_name(fam) << ": " << wrong[i];
   EXPECT_TRUE(wrong.empty()) << wrong.size() << " wrong statuses in " << family_name(fam);
@@ -1562,6 +1578,37 @@ TEST(ReliabilityFiles, ScaledCopiesOfTwoDirectionsAreFeasible) {
   const auto k = dmpc::kkt_residuals_relative(H, f, A, b, Mat(0, 2), none, s.solution(),
                                               s.multipliers(), none);
   EXPECT_LE(k.max(), 1e-9) << describe(k);
+}
+
+TEST(ReliabilityFiles, CancellingHessianProductIsOptimalAtItsRoundingLevel) {
+  // Fuzz finding (seed 7): f = 0 and H = blkdiag([1e6 + a, 1e6; 1e6, 1e6 + b], c): the optimum
+  // U = (-1.93, 1.93, 0, ...) lies along H's nearly flat direction, so H U is formed from terms
+  // of 2e6 that cancel to 0.03 and the evaluated stationarity residual (4e-10) is rounding of
+  // H U itself, above 1e-9 * S; refinement cannot lower it. Was `inaccurate`; now `optimal` at
+  // the documented rounding level 16 eps |H|inf |U|inf (DualActiveSetSettings::kkt_tolerance).
+  Mat H = Mat::Zero(6, 6);
+  H(0, 0) = 1000000.02135068, H(0, 1) = H(1, 0) = 1000000, H(1, 1) = 1000000.03476774;
+  H(2, 2) = 0.0200214629304237;
+  H.block(3, 3, 3, 3) = H.block(0, 0, 3, 3);
+  Mat A = Mat::Zero(8, 6);
+  A(0, 1) = 0.151577503429355, A(1, 1) = -0.231824417009602;
+  A(2, 1) = -0.151577503429355, A(3, 1) = 0.231824417009602;
+  Vec b(8);
+  b << 4.52669410150892, 2.15225651577503, -0.29289780521262, 5.20653978052126, 5.16898148148148,
+      2.41898148148148, 1.58333333333333, 1.58333333333333;
+  const Vec f = Vec::Zero(6);
+  Solver s(H, A);
+  ASSERT_EQ(s.solve(f, b), QpStatus::optimal);
+  // Independent: the active row 2 gives U_1 = b_2 / A_21, U_0 = -H_01 U_1 / H_00, the rest 0.
+  const double u1 = b(2) / A(2, 1), u0 = -H(0, 1) * u1 / H(0, 0);
+  EXPECT_NEAR(s.solution()(1), u1, 1e-12 * std::abs(u1));
+  EXPECT_NEAR(s.solution()(0), u0, 1e-9 * std::abs(u0));
+  EXPECT_LE(inf_norm(s.solution().tail(4)), 1e-12);
+  EXPECT_GT(s.multipliers()(2), 0.0);
+  const Vec g = H * s.solution() + f + A.transpose() * s.multipliers();
+  const double hinf = H.cwiseAbs().rowwise().sum().maxCoeff();
+  EXPECT_LE(inf_norm(g),
+            32 * std::numeric_limits<double>::epsilon() * hinf * inf_norm(s.solution()));
 }
 
 TEST(ReliabilityFiles, InputsPinnedAtZeroAreOptimal) {

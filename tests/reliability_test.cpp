@@ -1055,6 +1055,26 @@ TEST(FuzzRegression, InputsPinnedAtZeroReproducer) {
   EXPECT_EQ(o.other, 0);
 }
 
+// tests/fuzz/corpus/finding_cancelling_hessian_product (fuzzer, seed 7, invariant 7): f = 0
+// and an optimum along a nearly flat direction of H; H U cancels and the stationarity check
+// could not be met (`inaccurate`, see ReliabilityFiles.CancellingHessianProductIsOptimal...).
+TEST(FuzzRegression, CancellingHessianProductReproducer) {
+  const dmpc_fuzz::Outcome o = replay(
+      {1,   164, 114, 234, 205, 24,  241, 223, 29,  166, 0,   0,   0,   59,  14,  0,   0,   0,
+       0,   64,  0,   2,   1,   255, 255, 9,   71,  222, 99,  108, 14,  128, 108, 149, 123, 166,
+       132, 214, 67,  31,  181, 234, 61,  215, 66,  77,  9,   225, 93,  2,   76,  88,  72,  242,
+       61,  31,  166, 247, 54,  29,  127, 164, 114, 234, 205, 24,  241, 223, 29,  166, 102, 141,
+       231, 244, 126, 132, 103, 229, 70,  213, 62,  200, 226, 161, 37,  123, 219, 37,  108, 155,
+       62,  79,  187, 175, 126, 185, 16,  143, 207, 52,  6,   83,  114, 82,  220, 206, 9,   97,
+       243, 125, 228, 54,  221, 253, 201, 157, 110, 117, 175, 101, 71,  207, 177, 27,  66,  7,
+       36,  130, 220, 83,  28,  43,  195, 144, 124, 150, 23,  235, 94,  80,  137, 228, 1,   198,
+       134, 186, 168, 165, 125, 17,  158, 111, 182, 93,  0});
+  EXPECT_TRUE(o.failure.empty()) << o.failure;
+  EXPECT_TRUE(o.built);
+  EXPECT_GT(o.optimal, 0);
+  EXPECT_EQ(o.other, 0);
+}
+
 // A bounded in-suite fuzz: 150 deterministic pseudo-random inputs through the fuzzer's own
 // invariants (so the suite checks them without clang/libFuzzer). The known finding of
 // LimitMinPlusInfOrMaxMinusInfIsRejected is tracked there, not here.

@@ -37,6 +37,18 @@ MatrixX<typename Derived::Scalar> dynamic_copy(const Eigen::MatrixBase<Derived>&
   return R;
 }
 
+/// max_i sum_j |M_ij| (the infinity norm of M; 0 for an empty matrix).
+template <typename Scalar>
+Scalar max_abs_row_sum(const Eigen::Ref<const MatrixX<Scalar>>& M) {
+  Scalar best = 0;
+  for (Index i = 0; i < M.rows(); ++i) {
+    Scalar s = 0;
+    for (Index j = 0; j < M.cols(); ++j) s += std::abs(M(i, j));
+    best = std::max(best, s);
+  }
+  return best;
+}
+
 /// \name Vector kernels on raw column-major storage
 /// The solvers' O(n²) inner loops go through these few functions, so that each translation unit
 /// instantiates Eigen's matrix–vector and dot-product kernels once per scalar type instead of

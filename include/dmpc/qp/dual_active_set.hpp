@@ -54,7 +54,9 @@ struct DualActiveSetSettings {
   /// primal_tolerance * (|a_i| |U| + |b_eq,i|) + 16 eps |a_i| |f|inf / max H_ii on both sides.
   Scalar primal_tolerance = detail::default_primal_tolerance<Scalar>();
   /// Relative tolerance of the checks made before `optimal` is returned: stationarity
-  /// |HU + f + A'mu + A_eq'lambda|inf <= kkt_tolerance * S and every multiplier
+  /// |HU + f + A'mu + A_eq'lambda|inf <= kkt_tolerance * S (once refinement, refactoring and a
+  /// cold restart cannot reach that: <= kkt_tolerance * S + 16 eps |H|inf |U|inf, the rounding
+  /// level of H U, whose terms cancel on nearly flat directions of H) and every multiplier
   /// mu_i |a_i| >= -kkt_tolerance * S, with S = max(|HU|inf, |f|inf, |A'mu|inf,
   /// |A_eq'lambda|inf) (the size of the terms that cancel, as in kkt_residuals_relative). Also the
   /// relative margin an infeasibility certificate must have (see infeasibility_certificate()).
@@ -232,7 +234,11 @@ class DualActiveSetSolver {
             ncand = 0;
             continue;
           }
-          if (!can_restart) return finish(QpStatus::inaccurate);
+          // Nothing left to try: the point is accepted if it is stationary to the rounding
+          // level of H U (see verify); otherwise it is not certified.
+          if (!can_restart)
+            return finish(verify(b_eq, true) == Check::ok ? QpStatus::optimal
+                                                          : QpStatus::inaccurate);
           restart_cold(b_eq, can_restart, refined, ncand);
           repairs = 0;
           continue;
@@ -496,6 +502,7 @@ class DualActiveSetSolver {
     Matrix L = H_;  // Cholesky factor H = L L' (lower triangle)
     const Scalar hmax = H_.diagonal().cwiseAbs().maxCoeff();
     hmax_ = hmax;
+    hrow_ = detail::max_abs_row_sum<Scalar>(H_);
     bool pd = detail::cholesky_in_place(L);
     if (pd) {
       const Scalar lmin = L.diagonal().minCoeff();
@@ -560,6 +567,7 @@ class DualActiveSetSolver {
     }
     if (!pd) return false;
     hmax_ = hmax;
+    hrow_ = detail::max_abs_row_sum<Scalar>(H);
     J_.setIdentity();
     detail::solve_lower_transpose_in_place(R_, J_);
     R_.setZero();
@@ -1087,7 +1095,9 @@ class DualActiveSetSolver {
   // The checks behind `optimal` (the inactive rows were just evaluated at this U):
   // active rows and equalities two-sided within the relative primal tolerance, multipliers
   // nonnegative and stationarity within kkt_tolerance relative to S (see Settings).
-  Check verify(const Eigen::Ref<const Vector>& b_eq) {
+  // `at_rounding_level` also accepts a stationarity residual up to the rounding level of H U
+  // (used once the repairs are exhausted: refinement cannot go below what H U resolves).
+  Check verify(const Eigen::Ref<const Vector>& b_eq, bool at_rounding_level = false) {
     const Scalar ptol = settings_.primal_tolerance, ktol = settings_.kkt_tolerance;
     const Scalar tu = u_tolerance();
     for (Eigen::Index k = 0; k < q_; ++k) {
@@ -1125,7 +1135,15 @@ class DualActiveSetSolver {
     }
     for (Eigen::Index k = qe_; k < q_; ++k)
       if (!(u_(k) * nrm_(active_(k)) >= -ktol * S)) return Check::dual;
-    if (!(G <= ktol * S)) return Check::stationarity;
+    // H U itself is formed to 16 eps |H|inf |U|inf at best (its terms cancel when the optimum
+    // sits in a nearly flat direction of H, e.g. H = [1e6 + a, 1e6; 1e6, 1e6 + b]).
+    Scalar gfloor = 0;
+    if (at_rounding_level) {
+      Scalar umax = 0;
+      for (Eigen::Index j = 0; j < n_; ++j) umax = std::max(umax, std::abs(U_(j)));
+      gfloor = Scalar(16) * Eigen::NumTraits<Scalar>::epsilon() * hrow_ * umax;
+    }
+    if (!(G <= ktol * S + gfloor)) return Check::stationarity;
     return Check::ok;
   }
 
@@ -1224,6 +1242,7 @@ class DualActiveSetSolver {
   Scalar floor_ = 0;               // 16 eps |b|inf + ptol rhs_scale_: the data's rounding level
   Scalar rhs_scale_ = 0;           // set_rhs_scale()
   Scalar hmax_ = 1, f_floor_ = 0;  // max H_ii; 16 eps |f|inf / hmax_ (see u_tolerance())
+  Scalar hrow_ = 1;                // |H|inf (largest absolute row sum): rounding level of H U
   Vector g_;                       // stationarity / certificate residual (n)
   Vector y_, yeq_;                 // Farkas certificate of the last infeasible solve
   IndexVector idx_;                // row i of A U is coef_i * v_(idx_i), v_ = [Dt_'U; U]

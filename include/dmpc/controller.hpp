@@ -157,6 +157,8 @@ class Controller {
     slack_ = Vector::Zero(cons_.slacks());
     Y_ = Vector::Zero(Np * p);
     x_last_ = StateVector::Zero(model_.states());
+    xk_ = StateVector::Zero(model_.states());
+    rk_ = Vector::Zero(Np * p);
     u_ = InputVector::Zero(m);
     du_ = InputVector::Zero(m);
     u_prev_ = InputVector::Zero(m);
@@ -184,15 +186,29 @@ class Controller {
     const bool ok_size = x.size() == model_.states() &&
                          (r.size() == model_.outputs() || r.size() == pred_.Np * model_.outputs());
     if (!ok_size || !x.allFinite() || !r.allFinite()) return fallback(QpStatus::invalid_input);
-    auto fU = f_.head(nU);
-    fU.noalias() = cost_.F_x * x;  // f = Z'Q W x − Z'Q r_p
-    if (r.size() == model_.outputs())
-      fU.noalias() += F_r_target_ * r;
-    else
-      fU.noalias() += cost_.F_r * r;
-    if (!fU.allFinite()) return fallback(QpStatus::invalid_input);  // F_x x or F_r r overflowed
-    cons_.rhs(x, u_prev_, b_);
-    cons_.eq_rhs(x, beq_);
+    // The data of the QP through the raw kernels (plain loops at small sizes, P1): x and r are
+    // copied once so that any expression type is read as contiguous storage.
+    const Index nx = model_.states(), nr = r.size();
+    xk_ = x;
+    rk_.head(nr) = r;
+    // f = Z'Q W x − Z'Q r_p (§1): F_x x + F_r r_p, or the target's summed columns of F_r.
+    detail::gemv(nU, nx, cost_.F_x.data(), cost_.F_x.rows(), xk_.data(), f_.data(), Scalar(1),
+                 false);
+    const Matrix& Fr = nr == model_.outputs() ? F_r_target_ : cost_.F_r;
+    detail::gemv(nU, nr, Fr.data(), Fr.rows(), rk_.data(), f_.data(), Scalar(1), true);
+    if (!f_.head(nU).allFinite()) return fallback(QpStatus::invalid_input);  // overflowed
+    // b = b0 + B_x x + B_u u[k−1], b_eq = b_eq0 + B_eq_x x (StackedConstraints::rhs, eq_rhs).
+    const Index mb = b_.size(), me = beq_.size();
+    b_ = cons_.b0;
+    detail::gemv(mb, nx, cons_.B_x.data(), cons_.B_x.rows(), xk_.data(), b_.data(), Scalar(1),
+                 true);
+    detail::gemv(mb, m, cons_.B_u.data(), cons_.B_u.rows(), u_prev_.data(), b_.data(), Scalar(1),
+                 true);
+    if (me > 0) {
+      beq_ = cons_.b_eq0;
+      detail::gemv(me, nx, cons_.B_eq_x.data(), cons_.B_eq_x.rows(), xk_.data(), beq_.data(),
+                   Scalar(1), true);
+    }
     if (!rhs_meaningful()) return fallback(QpStatus::invalid_input);
     status_ = solver_.solve(f_, b_, beq_);
     const bool usable = status_ == QpStatus::optimal ||
@@ -204,7 +220,7 @@ class Controller {
     slack_ = solver_.solution().tail(cons_.slacks());
     const auto& mu = solver_.multipliers();
     for (Index i = 0; i < active_.size(); ++i) active_(i) = mu(i) > Scalar(0) ? 1 : 0;
-    x_last_ = x;  // predicted_outputs() computes Y from it when asked
+    x_last_ = xk_;  // predicted_outputs() computes Y from it when asked
     Y_valid_ = false;
     plan_ = U_;
     apply_first_block(m);
@@ -480,7 +496,8 @@ class Controller {
     s += bytes_of(cons_.slack_l1) + bytes_of(cons_.slack_l2);
     s += cons_.rows.capacity() * sizeof(ConstraintRow);
     s += bytes_of(F_r_target_) + bytes_of(f_) + bytes_of(b_) + bytes_of(beq_) + bytes_of(U_);
-    s += bytes_of(plan_) + bytes_of(slack_) + bytes_of(Y_) + bytes_of(active_) + bytes_of(x_last_);
+    s += bytes_of(plan_) + bytes_of(slack_) + bytes_of(Y_) + bytes_of(active_) + bytes_of(x_last_) +
+         bytes_of(xk_) + bytes_of(rk_);
     s += bytes_of(u_) + bytes_of(du_) + bytes_of(u_prev_) + bytes_of(u_lo_) + bytes_of(u_hi_);
     s += bytes_of(du_lo_) + bytes_of(du_hi_);
     s += bytes_of(ws_Q_) + bytes_of(ws_Qc_) + bytes_of(ws_R_) + bytes_of(ws_Rc_);
@@ -715,6 +732,8 @@ class Controller {
   mutable bool Y_valid_ = true;  // Y_ holds W x_last_ + Z U_
   Scalar b_limit_ = std::numeric_limits<Scalar>::infinity();  // rhs_limit()
   StateVector x_last_;                                        // x[k] of the last solved step
+  StateVector xk_;                                            // step(): x[k], contiguous
+  Vector rk_;                                                 // step(): r (p or Np p), contiguous
   InputVector u_, du_, u_prev_;
   InputVector u_lo_, u_hi_, du_lo_, du_hi_;  // first-step limits the fallback clips to
   Eigen::Matrix<int, Dynamic, 1> active_;

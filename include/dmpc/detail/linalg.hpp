@@ -54,13 +54,25 @@ Scalar max_abs_row_sum(const Eigen::Ref<const MatrixX<Scalar>>& M) {
 /// instantiates Eigen's matrix–vector and dot-product kernels once per scalar type instead of
 /// once per block expression (the dominant compile cost of a solver; docs/performance.md).
 /// \{
+/// Products with at most this many entries run as plain loops (small fixed-size problems such
+/// as P1, n = 3: Eigen's GEMV dispatch costs more than the arithmetic there).
+constexpr Index kSmallGemv = 64;
 /// y ← (add ? y : 0) + alpha · A x for the rows × cols column-major A at `A` (leading dim lda).
 template <typename Scalar>
 void gemv(Index rows, Index cols, const Scalar* A, Index lda, const Scalar* x, Scalar* y,
           Scalar alpha, bool add) {
+  if (rows * cols <= kSmallGemv) {  // plain loops: Eigen's GEMV setup costs more than the work
+    if (!add)
+      for (Index i = 0; i < rows; ++i) y[i] = Scalar(0);
+    for (Index j = 0; j < cols; ++j) {
+      const Scalar xj = alpha * x[j];
+      const Scalar* a = A + j * lda;
+      for (Index i = 0; i < rows; ++i) y[i] += a[i] * xj;
+    }
+    return;
+  }
   Eigen::Map<VectorX<Scalar>> ym(y, rows);
   if (!add) ym.setZero();
-  if (rows == 0 || cols == 0) return;
   const Eigen::Map<const MatrixX<Scalar>, 0, Eigen::OuterStride<>> Am(A, rows, cols,
                                                                       Eigen::OuterStride<>(lda));
   ym.noalias() += alpha * (Am * Eigen::Map<const VectorX<Scalar>>(x, cols));
@@ -69,9 +81,17 @@ void gemv(Index rows, Index cols, const Scalar* A, Index lda, const Scalar* x, S
 template <typename Scalar>
 void gemv_t(Index rows, Index cols, const Scalar* A, Index lda, const Scalar* x, Scalar* y,
             Scalar alpha, bool add) {
+  if (rows * cols <= kSmallGemv) {  // plain loops (see gemv)
+    for (Index j = 0; j < cols; ++j) {
+      const Scalar* a = A + j * lda;
+      Scalar v = Scalar(0);
+      for (Index i = 0; i < rows; ++i) v += a[i] * x[i];
+      y[j] = add ? y[j] + alpha * v : alpha * v;
+    }
+    return;
+  }
   Eigen::Map<VectorX<Scalar>> ym(y, cols);
   if (!add) ym.setZero();
-  if (rows == 0 || cols == 0) return;
   const Eigen::Map<const MatrixX<Scalar>, 0, Eigen::OuterStride<>> Am(A, rows, cols,
                                                                       Eigen::OuterStride<>(lda));
   ym.noalias() += alpha * (Am.transpose() * Eigen::Map<const VectorX<Scalar>>(x, rows));

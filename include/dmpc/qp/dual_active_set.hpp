@@ -216,8 +216,7 @@ class DualActiveSetSolver {
         if (m_ > 0) {
           if (k_ > 0) directions_times_U();
           v_.tail(n_) = U_;
-          gather_violations(u_tolerance());
-          top = score_.maxCoeff(&p);
+          top = gather_violations(u_tolerance(), p, ncand);
         }
         if (!(top > Scalar(0))) {
           // The inactive rows hold. The active ones are held as equalities by the factor, which
@@ -244,17 +243,6 @@ class DualActiveSetSolver {
           continue;
         }
         sp = s_(p);
-        ncand = 0;
-        const Eigen::Index cap = std::max<Eigen::Index>(1, m_ / 4);
-        for (Eigen::Index i = 0; i < m_; ++i) {
-          if (score_(i) > Scalar(0) && i != p) {
-            if (ncand == cap) {
-              ncand = 0;
-              break;
-            }
-            cand_(ncand++) = static_cast<int>(i);
-          }
-        }
       }
       Scalar up = 0;  // multiplier of row p accumulated by partial steps
       J_times_row(p);
@@ -450,12 +438,12 @@ class DualActiveSetSolver {
   /// Bytes of heap memory held by the solver: its matrices (H, the factors J and R, the
   /// compressed rows), vectors and workspaces, computed from their sizes.
   std::size_t memory_bytes() const {
-    const Eigen::Index scalars =
-        H_.size() + Aeq_.size() + Dt_.size() + D_.size() + J_.size() + Jeq_.size() + R_.size() +
-        inv_norm_.size() + coef_.size() + v_.size() + d_.size() + z_.size() + r_.size() +
-        w_.size() + u_.size() + U_.size() + f_.size() + mu_.size() + lambda_.size() + b_.size() +
-        bw_.size() + s_.size() + score_.size() + nrm_.size() + eq_nrm_.size() + g_.size() +
-        y_.size() + yeq_.size() + eq_coef_.size();
+    const Eigen::Index scalars = H_.size() + Aeq_.size() + Dt_.size() + D_.size() + J_.size() +
+                                 Jeq_.size() + R_.size() + inv_norm_.size() + coef_.size() +
+                                 v_.size() + d_.size() + z_.size() + r_.size() + w_.size() +
+                                 u_.size() + U_.size() + f_.size() + mu_.size() + lambda_.size() +
+                                 b_.size() + bw_.size() + s_.size() + nrm_.size() + eq_nrm_.size() +
+                                 g_.size() + y_.size() + yeq_.size() + eq_coef_.size();
     const Eigen::Index ints = idx_.size() + cand_.size() + len_.size() + start_.size() +
                               eq_dep_.size() + active_.size() + saved_.size() + rep_.size();
     return static_cast<std::size_t>(scalars) * sizeof(Scalar) +
@@ -528,7 +516,6 @@ class DualActiveSetSolver {
     f_.setZero(n_);
     v_.setZero(k_ + n_);
     s_.setZero(m_);
-    score_.setZero(m_);
     g_.setZero(n_);
     y_.setZero(m_);
     yeq_.setZero(me_);
@@ -905,11 +892,13 @@ class DualActiveSetSolver {
     }
   }
 
-  // s_ = A U - bw_ from v_ = [Dt_'U; U] (a gather) and, in the same pass, score_ = s_ / |a_i|
-  // where s_ exceeds the row's relative tolerance ptol |bw_i| + tu |a_i| + floor_ (tu = ptol
-  // U_.norm() + f_floor_, see u_tolerance()), 0 elsewhere (active rows have bw_ = +inf: s_ = -inf,
-  // score 0). Restrict lets the compiler vectorize it.
-  void gather_violations(Scalar tu) {
+  // s_ = A U - bw_ from v_ = [Dt_'U; U] (a gather) and, in the same pass, the most violated
+  // row p by s_i / |a_i| among those where s_ exceeds the row's relative tolerance ptol |bw_i| +
+  // tu |a_i| + floor_ (tu = u_tolerance(); active rows have bw_ = +inf: s_ = -inf); returns its
+  // score (0 and p = -1 when no row is violated). The other violated rows, in increasing order,
+  // become the candidates cand_(0..ncand) tried next (ncand = 0 when they are more than m/4:
+  // a full evaluation is then cheaper than the candidates). One pass over the rows.
+  Scalar gather_violations(Scalar tu, Eigen::Index& p, Eigen::Index& ncand) {
     const Scalar* __restrict src = v_.data();
     const int* __restrict idx = idx_.data();
     const Scalar* __restrict cf = coef_.data();
@@ -917,15 +906,32 @@ class DualActiveSetSolver {
     const Scalar* __restrict nrm = nrm_.data();
     const Scalar* __restrict inv = inv_norm_.data();
     Scalar* __restrict viol = s_.data();
-    Scalar* __restrict sc = score_.data();
+    int* __restrict cand = cand_.data();
     const Scalar ptol = settings_.primal_tolerance, fl = floor_;
     const int m = static_cast<int>(m_);
+    const int keep = static_cast<int>(std::max<Eigen::Index>(1, m_ / 4)) + 1;  // cap + row p
+    Scalar best = 0;
+    int at = -1, count = 0;
     for (int i = 0; i < m; ++i) {
       const Scalar v = cf[i] * src[idx[i]] - bw[i];
       viol[i] = v;
       const Scalar thr = ptol * std::abs(bw[i]) + tu * nrm[i] + fl;
-      sc[i] = v > thr ? v * inv[i] : Scalar(0);
+      if (v > thr) {
+        const Scalar score = v * inv[i];
+        if (score > best) {
+          best = score;
+          at = i;
+        }
+        if (count < keep) cand[count] = i;
+        ++count;
+      }
     }
+    p = at;
+    ncand = 0;
+    if (at < 0 || count > keep) return best;  // none violated, or too many candidates
+    for (int c = 0; c < count; ++c)
+      if (cand[c] != at) cand[ncand++] = cand[c];
+    return best;
   }
 
   // a_i'U by one (short) dot product.
@@ -1063,7 +1069,7 @@ class DualActiveSetSolver {
 
   // Tolerance of inequality row i at a point with u_tolerance() = tu: ptol (|a_i| |U| + |b_i|) +
   // floor_, floor_ = 16 eps |b|inf + ptol rhs_scale_ (see DualActiveSetSettings). The same
-  // threshold, vectorised, is in gather_violations().
+  // threshold, in the loop over all rows, is in gather_violations().
   Scalar row_tolerance(Eigen::Index i, Scalar tu) const {
     return settings_.primal_tolerance * std::abs(b_(i)) + tu * nrm_(i) + floor_;
   }
@@ -1237,7 +1243,7 @@ class DualActiveSetSolver {
   Matrix eq_coef_;       // column i: coefficients of dependent row i (see add_equalities)
   Matrix H_, Aeq_, Dt_, D_, J_, Jeq_, R_;  // Dt_ columns = D_ rows = distinct directions
   Vector inv_norm_, coef_, v_, d_, z_, r_, w_, u_, U_, f_, mu_, lambda_;
-  Vector b_, bw_, s_, score_;      // b, b with active rows at +inf, A U - bw, scaled violation
+  Vector b_, bw_, s_;              // b, b with active rows at +inf, A U - bw
   Vector nrm_, eq_nrm_;            // |a_i|, |a_eq,i| (Euclidean norms)
   Scalar floor_ = 0;               // 16 eps |b|inf + ptol rhs_scale_: the data's rounding level
   Scalar rhs_scale_ = 0;           // set_rhs_scale()

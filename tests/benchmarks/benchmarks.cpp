@@ -6,11 +6,14 @@
 // (estimator and target calculation included).
 //
 // Sequence benchmarks time every QP (or step) with a steady clock inside the loop and report the
-// median and 99th percentile per QP in µs as counters (`med_us`, `p99_us`); the benchmark's own
-// time is per pass over the whole sequence. Solver timings include copying f_k, b_k in and U out,
+// median, 99th percentile and mean per QP in µs as counters (`med_us`, `p99_us`, `mean_us`: the
+// mean is a whole pass ÷ its QPs, the figure a loop's average load is made of); the benchmark's
+// own time is per pass over the whole sequence. P*/exact_cold is the cold-start row (every QP
+// solved from no active set). Solver timings include copying f_k, b_k in and U out,
 // as the peer figures of docs/performance.md do.
 //
 // Run: dmpc_benchmarks --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+// Two revisions side by side, with ratios: tools/bench/compare.sh BASE [NEW] (docs/performance.md).
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -93,12 +96,15 @@ class Timings {
   void report(benchmark::State& state) {
     const std::size_t n = std::min(next_, t_.size());
     if (n == 0) return;
+    double sum = 0;
+    for (std::size_t i = 0; i < n; ++i) sum += t_[i];
     std::sort(t_.begin(), t_.begin() + static_cast<std::ptrdiff_t>(n));
     const auto at = [&](double q) {
       return t_[std::min(n - 1, static_cast<std::size_t>(q * double(n)))];
     };
     state.counters["med_us"] = at(0.5);
     state.counters["p99_us"] = at(0.99);
+    state.counters["mean_us"] = sum / double(n);  // a whole pass ÷ its QPs (steps)
     state.counters["clock_us"] = overhead_;
   }
 

@@ -1,0 +1,97 @@
+#!/usr/bin/env bash
+# Runs dmpc's benchmark suite at two revisions in one session and prints the ratios (issue 14).
+#   tools/bench/compare.sh [-r RUNS] [-f FILTER] [-c CPU] BASE [NEW]
+# BASE, NEW: git revisions (NEW defaults to the working tree, "."). Both are built with the
+# benchmark preset's flags (Release, -O3 -march=native) from *this* tree's harness
+# (tests/benchmarks/): only the library headers (include/) differ, so the same code times both
+# (a revision whose headers lack an API of this harness is built with its own harness instead;
+# the script says which).
+# The two binaries then run alternately RUNS times each (default 3), pinned to CPU (default 1)
+# with taskset; for each benchmark the medians over the runs of med_us, p99_us, mean_us are
+# printed with NEW/BASE ratios and the spread (max/min − 1 over the runs) of each median.
+# FILTER is a --benchmark_filter regex (default: the solver and step rows of P1–P3);
+# DMPC_BENCH_ARGS adds options to every run (default --benchmark_min_time=1).
+# Needs cmake, Google Benchmark, GoogleTest (the harness is configured with the tests) and python3.
+set -euo pipefail
+runs=3
+extra=${DMPC_BENCH_ARGS:---benchmark_min_time=1}
+filter='^P[123]/(exact_warm|exact_cold|step)$'
+cpu=1
+while getopts "r:f:c:" o; do
+  case $o in
+    r) runs=$OPTARG ;;
+    f) filter=$OPTARG ;;
+    c) cpu=$OPTARG ;;
+    *) exit 2 ;;
+  esac
+done
+shift $((OPTIND - 1))
+[ $# -ge 1 ] || { sed -n 2,12p "$0"; exit 2; }
+base=$1
+new=${2:-.}
+root=$(git rev-parse --show-toplevel)
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+
+build() {  # build REV DIR: the library of REV, the harness of this tree
+  local rev=$1 dir=$2
+  mkdir -p "$dir/src"
+  if [ "$rev" = "." ]; then
+    (cd "$root" && git ls-files -co --exclude-standard -z | xargs -0 cp --parents -t "$dir/src")
+  else
+    git -C "$root" archive "$rev" | tar -x -C "$dir/src"
+  fi
+  mv "$dir/src/tests/benchmarks" "$dir/own_harness"
+  cp -r "$root/tests/benchmarks" "$dir/src/tests/benchmarks"
+  local harness="this tree's harness"
+  configure_and_build "$dir" || {
+    # An older library may lack an API the current harness uses: fall back to its own harness
+    # (the same P1–P3 sequences; the counters it lacks, e.g. mean_us, are then not compared).
+    rm -rf "$dir/src/tests/benchmarks" "$dir/build"
+    mv "$dir/own_harness" "$dir/src/tests/benchmarks"
+    harness="its own harness"
+    configure_and_build "$dir" || { tail -40 "$dir/build.log"; exit 1; }
+  }
+  echo "built $rev ($(git -C "$root" rev-parse --short "${rev/#./HEAD}")$([ "$rev" = . ] && echo +worktree)) with $harness" >&2
+}
+configure_and_build() {
+  cmake -S "$1/src" -B "$1/build" -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O3 -DNDEBUG" \
+    -DDMPC_BENCHMARK_NATIVE=ON -DDMPC_BUILD_TESTS=ON -DDMPC_BUILD_EXAMPLES=OFF \
+    -DDMPC_BUILD_BENCHMARKS=ON -DDMPC_WERROR=OFF >"$1/configure.log" 2>&1 &&
+    cmake --build "$1/build" --target dmpc_benchmarks -j2 >"$1/build.log" 2>&1
+}
+build "$base" "$work/base"
+build "$new" "$work/new"
+pin=()
+command -v taskset >/dev/null && pin=(taskset -c "$cpu")
+for i in $(seq "$runs"); do
+  for side in base new; do
+    "${pin[@]}" "$work/$side/build/tests/benchmarks/dmpc_benchmarks" --benchmark_filter="$filter" \
+      --benchmark_format=json --benchmark_out="$work/$side.$i.json" $extra >/dev/null 2>&1
+  done
+  echo "run $i of $runs done" >&2
+done
+python3 - "$work" "$runs" "$base" "$new" <<'PY'
+import json, statistics, sys
+work, runs, base, new = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4]
+keys = ["med_us", "p99_us", "mean_us"]
+def load(side):
+    out = {}
+    for i in range(1, runs + 1):
+        for b in json.load(open(f"{work}/{side}.{i}.json"))["benchmarks"]:
+            for k in keys:
+                if k in b:
+                    out.setdefault(b["name"], {}).setdefault(k, []).append(b[k])
+    return out
+A, B = load("base"), load("new")
+print(f"base = {base}, new = {new}; µs per QP (step), median over {runs} alternating runs; spread = max/min - 1")
+print(f"{'benchmark':22s} {'stat':8s} {'base':>10s} {'new':>10s} {'new/base':>9s} {'spread b/n':>12s}")
+for name in A:
+    for k in keys:
+        if k not in A[name] or name not in B or k not in B[name]:
+            continue
+        a, b = statistics.median(A[name][k]), statistics.median(B[name][k])
+        sa = max(A[name][k]) / max(min(A[name][k]), 1e-12) - 1
+        sb = max(B[name][k]) / max(min(B[name][k]), 1e-12) - 1
+        print(f"{name:22s} {k:8s} {a:10.3f} {b:10.3f} {b / a:9.3f} {100*sa:5.1f}%/{100*sb:4.1f}%")
+PY

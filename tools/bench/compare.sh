@@ -8,7 +8,8 @@
 # the script says which).
 # The two binaries then run alternately RUNS times each (default 3), pinned to CPU (default 1)
 # with taskset; for each benchmark the medians over the runs of med_us, p99_us, mean_us are
-# printed with NEW/BASE ratios and the spread (max/min − 1 over the runs) of each median.
+# printed with the NEW/BASE ratio (the median over the runs of new_i / base_i, runs i adjacent in
+# time, so that a drift of the machine's speed cancels) and the spread of those ratios.
 # FILTER is a --benchmark_filter regex (default: the solver and step rows of P1–P3);
 # DMPC_BENCH_ARGS adds options to every run (default --benchmark_min_time=1).
 # Needs cmake, Google Benchmark, GoogleTest (the harness is configured with the tests) and python3.
@@ -30,8 +31,14 @@ shift $((OPTIND - 1))
 base=$1
 new=${2:-.}
 root=$(git rev-parse --show-toplevel)
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
+# DMPC_BENCH_WORK=DIR keeps the two builds there (reused by a later call with the same DIR).
+if [ -n "${DMPC_BENCH_WORK:-}" ]; then
+  work=$DMPC_BENCH_WORK
+  mkdir -p "$work"
+else
+  work=$(mktemp -d)
+  trap 'rm -rf "$work"' EXIT
+fi
 
 build() {  # build REV DIR: the library of REV, the harness of this tree
   local rev=$1 dir=$2
@@ -60,13 +67,17 @@ configure_and_build() {
     -DDMPC_BUILD_BENCHMARKS=ON -DDMPC_WERROR=OFF >"$1/configure.log" 2>&1 &&
     cmake --build "$1/build" --target dmpc_benchmarks -j2 >"$1/build.log" 2>&1
 }
-build "$base" "$work/base"
-build "$new" "$work/new"
+bin=build/tests/benchmarks/dmpc_benchmarks
+[ -x "$work/base/$bin" ] || build "$base" "$work/base"
+[ -x "$work/new/$bin" ] || build "$new" "$work/new"
+rm -f "$work"/base.*.json "$work"/new.*.json
 pin=()
 command -v taskset >/dev/null && pin=(taskset -c "$cpu")
 for i in $(seq "$runs"); do
-  for side in base new; do
-    "${pin[@]}" "$work/$side/build/tests/benchmarks/dmpc_benchmarks" --benchmark_filter="$filter" \
+  order="base new"
+  [ $((i % 2)) -eq 0 ] && order="new base"  # ABBA: a linear drift cancels in the pairs
+  for side in $order; do
+    "${pin[@]}" "$work/$side/$bin" --benchmark_filter="$filter" \
       --benchmark_format=json --benchmark_out="$work/$side.$i.json" $extra >/dev/null 2>&1
   done
   echo "run $i of $runs done" >&2
@@ -84,14 +95,17 @@ def load(side):
                     out.setdefault(b["name"], {}).setdefault(k, []).append(b[k])
     return out
 A, B = load("base"), load("new")
-print(f"base = {base}, new = {new}; µs per QP (step), median over {runs} alternating runs; spread = max/min - 1")
-print(f"{'benchmark':22s} {'stat':8s} {'base':>10s} {'new':>10s} {'new/base':>9s} {'spread b/n':>12s}")
+print(f"base = {base}, new = {new}; µs per QP (step), median over {runs} alternating runs;")
+print("new/base = median over the runs of the ratio of the two adjacent runs (robust to drift")
+print("of the machine's speed); spread = max/min - 1 of those ratios")
+print(f"{'benchmark':22s} {'stat':8s} {'base':>10s} {'new':>10s} {'new/base':>9s} {'spread':>7s}")
 for name in A:
     for k in keys:
         if k not in A[name] or name not in B or k not in B[name]:
             continue
         a, b = statistics.median(A[name][k]), statistics.median(B[name][k])
-        sa = max(A[name][k]) / max(min(A[name][k]), 1e-12) - 1
-        sb = max(B[name][k]) / max(min(B[name][k]), 1e-12) - 1
-        print(f"{name:22s} {k:8s} {a:10.3f} {b:10.3f} {b / a:9.3f} {100*sa:5.1f}%/{100*sb:4.1f}%")
+        ratios = [y / x for x, y in zip(A[name][k], B[name][k]) if x > 0]
+        r = statistics.median(ratios)
+        sp = max(ratios) / min(ratios) - 1
+        print(f"{name:22s} {k:8s} {a:10.3f} {b:10.3f} {r:9.3f} {100*sp:6.1f}%")
 PY

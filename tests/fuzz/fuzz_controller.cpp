@@ -91,10 +91,9 @@ class Bytes {
   std::size_t n_, i_ = 0;
 };
 
-/// Result of the phase-1 computation: the point found and its largest violation.
 /// Largest violation of a row of A z <= b, A_eq z = b_eq in units of the exact solver's own row
-/// tolerance ptol (|a_i| |z| + |b_i| + beta) + 16 eps |b|inf (DualActiveSetSettings,
-/// set_rhs_scale): <= 1 is what its `optimal` promises.
+/// tolerance ptol (|a_i| |z| + |b_i| + beta) + 16 eps (|b|inf + |a_i| |f|inf / max H_ii)
+/// (DualActiveSetSettings, set_rhs_scale): <= 1 is what its `optimal` promises.
 template <typename C>
 double relative_row_violation(const C& c, const MatrixXd& A, const VectorXd& b,
                               const MatrixXd& A_eq, const VectorXd& b_eq, const VectorXd& z) {
@@ -120,6 +119,7 @@ double relative_row_violation(const C& c, const MatrixXd& A, const VectorXd& b,
   return rel;
 }
 
+/// Result of the phase-1 computation: the point found and its largest violation.
 struct Phase1 {
   VectorXd z;
   double violation = 0;  ///< max( max_i (A z − b)_i^+, |A_eq z − b_eq|inf ) at z

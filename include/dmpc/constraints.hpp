@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "dmpc/detail/check.hpp"
+#include "dmpc/detail/linalg.hpp"
 #include "dmpc/model.hpp"
 #include "dmpc/prediction.hpp"
 #include "dmpc/types.hpp"
@@ -128,19 +129,24 @@ struct StackedConstraints {
   /// Size of the QP variable z = [U; ε].
   Index variables() const { return decision_size + slacks(); }
 
-  /// b = b0 + B_x x + B_u u[k−1], into preallocated `b` (allocation-free).
-  template <typename DX, typename DU>
-  void rhs(const Eigen::MatrixBase<DX>& x, const Eigen::MatrixBase<DU>& u_prev,
-           Eigen::Ref<VectorX<Scalar>> b) const {
+  /// b = b0 + B_x x + B_u u[k−1] (eqs. (13)–(23)), into preallocated `b`. Allocation-free for
+  /// vectors with contiguous storage (an expression argument is evaluated into a temporary);
+  /// Controller::step calls this with its own copies of x[k] and u[k−1].
+  void rhs(const Eigen::Ref<const VectorX<Scalar>>& x,
+           const Eigen::Ref<const VectorX<Scalar>>& u_prev, Eigen::Ref<VectorX<Scalar>> b) const {
+    eigen_assert(x.size() == B_x.cols() && u_prev.size() == B_u.cols() && b.size() == b0.size());
     b = b0;
-    b.noalias() += B_x * x;
-    b.noalias() += B_u * u_prev;
+    detail::gemv(b.size(), B_x.cols(), B_x.data(), B_x.rows(), x.data(), b.data(), Scalar(1), true);
+    detail::gemv(b.size(), B_u.cols(), B_u.data(), B_u.rows(), u_prev.data(), b.data(), Scalar(1),
+                 true);
   }
-  /// b_eq = b_eq0 + B_eq_x x, into preallocated `b_eq` (allocation-free).
-  template <typename DX>
-  void eq_rhs(const Eigen::MatrixBase<DX>& x, Eigen::Ref<VectorX<Scalar>> b_eq) const {
+  /// b_eq = b_eq0 + B_eq_x x (Theorem 1's terminal equality), into preallocated `b_eq`
+  /// (allocation-free as rhs).
+  void eq_rhs(const Eigen::Ref<const VectorX<Scalar>>& x, Eigen::Ref<VectorX<Scalar>> b_eq) const {
+    eigen_assert(x.size() == B_eq_x.cols() && b_eq.size() == b_eq0.size());
     b_eq = b_eq0;
-    b_eq.noalias() += B_eq_x * x;
+    detail::gemv(b_eq.size(), B_eq_x.cols(), B_eq_x.data(), B_eq_x.rows(), x.data(), b_eq.data(),
+                 Scalar(1), true);
   }
 };
 

@@ -197,18 +197,9 @@ class Controller {
     const Matrix& Fr = nr == model_.outputs() ? F_r_target_ : cost_.F_r;
     detail::gemv(nU, nr, Fr.data(), Fr.rows(), rk_.data(), f_.data(), Scalar(1), true);
     if (!f_.head(nU).allFinite()) return fallback(QpStatus::invalid_input);  // overflowed
-    // b = b0 + B_x x + B_u u[k−1], b_eq = b_eq0 + B_eq_x x (StackedConstraints::rhs, eq_rhs).
-    const Index mb = b_.size(), me = beq_.size();
-    b_ = cons_.b0;
-    detail::gemv(mb, nx, cons_.B_x.data(), cons_.B_x.rows(), xk_.data(), b_.data(), Scalar(1),
-                 true);
-    detail::gemv(mb, m, cons_.B_u.data(), cons_.B_u.rows(), u_prev_.data(), b_.data(), Scalar(1),
-                 true);
-    if (me > 0) {
-      beq_ = cons_.b_eq0;
-      detail::gemv(me, nx, cons_.B_eq_x.data(), cons_.B_eq_x.rows(), xk_.data(), beq_.data(),
-                   Scalar(1), true);
-    }
+    // b = b0 + B_x x + B_u u[k−1], b_eq = b_eq0 + B_eq_x x.
+    cons_.rhs(xk_, u_prev_, b_);
+    if (beq_.size() > 0) cons_.eq_rhs(xk_, beq_);
     if (!rhs_meaningful()) return fallback(QpStatus::invalid_input);
     status_ = solver_.solve(f_, b_, beq_);
     const bool usable = status_ == QpStatus::optimal ||

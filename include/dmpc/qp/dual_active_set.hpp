@@ -487,25 +487,9 @@ class DualActiveSetSolver {
     m_ = A.rows();
     me_ = A_eq.rows();
     H_ = H;
-    Matrix L = H_;  // Cholesky factor H = L L' (lower triangle)
-    const Scalar hmax = H_.diagonal().cwiseAbs().maxCoeff();
-    hmax_ = hmax;
-    hrow_ = detail::max_abs_row_sum<Scalar>(H_);
-    bool pd = detail::cholesky_in_place(L);
-    if (pd) {
-      const Scalar lmin = L.diagonal().minCoeff();
-      pd =
-          lmin > Scalar(0) && lmin * lmin > Scalar(n_) * Eigen::NumTraits<Scalar>::epsilon() * hmax;
-    }
-    detail::require(pd, who +
-                            "H: not positive definite (Cholesky factorization failed or H is "
-                            "numerically singular)");
     compress_rows(A);
     Aeq_ = A_eq;
-    // J = L^{-T}: the Goldfarb–Idnani working basis (J J' = H^{-1}); obtained by a triangular
-    // solve with the identity, never used to solve with H.
-    J_ = Matrix::Identity(n_, n_);
-    detail::solve_lower_transpose_in_place(L, J_);
+    J_.resize(n_, n_);
     R_ = Matrix::Zero(n_, n_);
     d_.setZero(n_);
     z_.setZero(n_);
@@ -529,19 +513,20 @@ class DualActiveSetSolver {
     active_.setConstant(n_, -1);
     saved_.setConstant(n_, -1);
     is_active_.assign(static_cast<std::size_t>(m_), 0);
-    // Equalities enter the factorization first and stay; they depend only on A_eq and H.
     eq_dep_.setZero(me_);
     eq_coef_.setZero(me_, me_);
-    add_equalities(Aeq_);
-    Jeq_ = J_;
-    rotations_since_refresh_ = 0;
-    warm_valid_ = false;
-    status_ = QpStatus::not_run;
+    // H = L L' and J = L^{-T} (the Goldfarb–Idnani working basis, J J' = H^{-1}), then the
+    // equality rows, which enter the factorization first and stay.
+    detail::require(factor(H_, Aeq_), who +
+                                          "H: not positive definite (Cholesky factorization "
+                                          "failed or H is numerically singular)");
     iterations_ = 0;
   }
 
-  // Factors H into J = L^{-T} with the equality rows added (R_ is the workspace for L), sets
-  // q_ = m_eq; false if H is not numerically positive definite. Does not allocate.
+  // Factors H = L L' into J = L^{-T} (a triangular solve with the identity, never used to solve
+  // with H) with the equality rows added (R_ is the workspace for L), sets q_ = m_eq, max H_ii
+  // and |H|inf; false if H is not numerically positive definite. Does not allocate once the
+  // workspaces have their sizes (init gives them).
   bool factor(const Eigen::Ref<const Matrix>& H) { return factor(H, Aeq_); }
   bool factor(const Eigen::Ref<const Matrix>& H, const Eigen::Ref<const Matrix>& A_eq) {
     R_ = H;

@@ -36,6 +36,26 @@ dmpc::DiscreteModel<double, 2, 1, 1> wang_model() {
   return dmpc::c2d(A, Eigen::Vector2d(1, 0), Eigen::RowVector2d(0, 10), 0.1);
 }
 
+// W and Z of eq. (9) by brute-force rollout: column i of W is the output response to x = e_i
+// with U = 0, column c of Z the response to U = e_c from x = 0, inputs held after step Nu.
+std::pair<MatrixXd, MatrixXd> rollout_prediction(const dmpc::DiscreteModel<double>& model, int Np,
+                                                 int Nu) {
+  const Eigen::Index n = model.states(), m = model.inputs(), p = model.outputs();
+  MatrixXd Wb(Np * p, n), Zb(Np * p, Nu * m);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    VectorXd xx = VectorXd::Unit(n, i);
+    for (int j = 0; j < Np; ++j) xx = model.Phi() * xx, Wb.block(j * p, i, p, 1) = model.C() * xx;
+  }
+  for (Eigen::Index c = 0; c < Nu * m; ++c) {
+    VectorXd xx = VectorXd::Zero(n), U = VectorXd::Unit(Nu * m, c);
+    for (int j = 0; j < Np; ++j) {
+      xx = model.Phi() * xx + model.Gamma() * U.segment(std::min(j, Nu - 1) * m, m);
+      Zb.block(j * p, c, p, 1) = model.C() * xx;
+    }
+  }
+  return {Wb, Zb};
+}
+
 }  // namespace
 
 TEST(Constraints, Example1StackAsTheSeedWritesIt) {
@@ -271,6 +291,51 @@ TEST(Controller, SolutionMeetsKktOfTheIndependentlyFormedQp) {
     uprev = mpc.input();
     x = model.next_state(x, mpc.input());
   }
+}
+
+// The controller keeps per-step weights as given (q x q, m x m) and forms the condensed cost
+// block by block (eq. (11), §1): the result must be that of the expanded I ⊗ Q, I ⊗ R with the
+// brute-force W, Z — and a stacked (coupled, not block-diagonal) Q_p, R_u must still work.
+TEST(Controller, PerStepAndStackedWeightsGiveTheCondensedCostOfEq11) {
+  const int n = 4, m = 2, p = 2, Np = 9, Nu = 4;
+  const auto model = random_model(n, m, p, 1.05);
+  const auto rollout = rollout_prediction(model, Np, Nu);
+  const MatrixXd &Wb = rollout.first, &Zb = rollout.second;
+  const MatrixXd Q = dmpc_test::random_spd(p), R = dmpc_test::random_spd(m);
+  const MatrixXd Qs = dmpc_test::random_spd(Np * p), Rs = dmpc_test::random_spd(Nu * m);
+  const auto pred = dmpc::predict_outputs(model, Np, Nu);
+  auto expect_cost = [&](const dmpc::CondensedCost<double>& c, const MatrixXd& Qp,
+                         const MatrixXd& Ru, const char* what) {
+    const MatrixXd H = Ru + Zb.transpose() * Qp * Zb;
+    EXPECT_LT(rel_diff(c.H, H), 1e-12) << what;
+    EXPECT_LT(rel_diff(c.F_r, -Zb.transpose() * Qp), 1e-12) << what;
+    EXPECT_LT(rel_diff(c.F_x, Zb.transpose() * Qp * Wb), 1e-12) << what;
+  };
+  expect_cost(dmpc::condensed_cost(pred, Q, R, m), kron_eye(Np, Q), kron_eye(Nu, R), "per step");
+  expect_cost(dmpc::condensed_cost(pred, Qs, Rs, m), Qs, Rs, "stacked");
+  expect_cost(dmpc::condensed_cost(pred, Q, Rs, m), kron_eye(Np, Q), Rs, "Q per step, R stacked");
+
+  dmpc::ConstraintBuilder<double> cb(model, Np, Nu);
+  cb.input_limits(-0.5, 0.5).output_limits(-1.0, 1.0);
+  dmpc::Controller<double> per_step(cb, Q, R), expanded(cb, kron_eye(Np, Q), kron_eye(Nu, R)),
+      coupled(cb, Qs, Rs);
+  expect_cost(per_step.cost(), kron_eye(Np, Q), kron_eye(Nu, R), "Controller, per step");
+  expect_cost(coupled.cost(), Qs, Rs, "Controller, stacked");
+  // The per-step form stores q² + m² weight entries instead of (Np q)² + (Nu m)².
+  const std::size_t saved =
+      sizeof(double) * std::size_t((Np * p) * (Np * p) + (Nu * m) * (Nu * m) - p * p - m * m);
+  EXPECT_EQ(expanded.memory_bytes() - per_step.memory_bytes(), saved);
+  const VectorXd x = 0.3 * random_matrix(n, 1), r = 0.5 * random_matrix(p, 1);
+  ASSERT_EQ(per_step.step(x, r), dmpc::QpStatus::optimal);
+  ASSERT_EQ(expanded.step(x, r), dmpc::QpStatus::optimal);
+  EXPECT_LT((per_step.sequence() - expanded.sequence()).cwiseAbs().maxCoeff(), 1e-9);
+  // update_weights keeps each weight in the form it was given (no allocation) and gives the
+  // controller a fresh build would have, in both forms.
+  const MatrixXd Q2 = dmpc_test::random_spd(p), R2 = dmpc_test::random_spd(m);
+  ASSERT_TRUE(per_step.update_weights(Q2, R2));
+  ASSERT_TRUE(coupled.update_weights(Q2, R2));
+  expect_cost(per_step.cost(), kron_eye(Np, Q2), kron_eye(Nu, R2), "update_weights, per step");
+  expect_cost(coupled.cost(), kron_eye(Np, Q2), kron_eye(Nu, R2), "update_weights, stacked");
 }
 
 TEST(Controller, TerminalEqualityMakesTheOptimalCostALyapunovFunction) {  // Theorem 1

@@ -140,9 +140,9 @@ class Controller {
       : model_(constraints.model()),
         decision_(constraints.decision()),
         pred_(predict_outputs(constraints.model(), constraints.Np(), constraints.Nu())),
-        Qp_(output_weight(Q, model_.outputs(), constraints.Np())),
-        Ru_(stack_weight(R, model_.inputs(), constraints.Nu(), "R", !w.semidefinite_R)),
-        cost_(checked(condensed_cost(pred_, Qp_, Ru_), w.hint)),
+        Q_(checked_weight(Q, model_.outputs(), constraints.Np(), "Q", false)),
+        R_(checked_weight(R, model_.inputs(), constraints.Nu(), "R", !w.semidefinite_R)),
+        cost_(checked(condensed_cost(pred_, Q_, R_, model_.inputs()), w.hint)),
         cons_(constraints.build()),
         solver_(qp_hessian(), cons_.A, cons_.A_eq, settings) {
     const Index m = model_.inputs(), p = model_.outputs(), Np = pred_.Np;
@@ -335,11 +335,20 @@ class Controller {
     }
     ws_H_.bottomRightCorner(ns, ns) = cons_.slack_l2.asDiagonal();
     if (!solver_.update_hessian(ws_H_)) return false;
-    // Accepted: the weights, H, F_r = −Z'Q_p, F_x = Z'Q_p W = −F_r W and the target form of F_r.
-    Qp_.setZero();
-    for (Index j = 0; j < Np; ++j) Qp_.block(j * p, j * p, p, p) = ws_Q_;
-    Ru_.setZero();
-    for (Index j = 0; j < Nu; ++j) Ru_.block(j * m, j * m, m, m) = ws_R_;
+    // Accepted: the weights (kept per step, or stacked if they were given so), H,
+    // F_r = −Z'Q_p, F_x = Z'Q_p W = −F_r W and the target form of F_r.
+    if (Q_.rows() == p) {
+      Q_ = ws_Q_;
+    } else {
+      Q_.setZero();
+      for (Index j = 0; j < Np; ++j) Q_.block(j * p, j * p, p, p) = ws_Q_;
+    }
+    if (R_.rows() == m) {
+      R_ = ws_R_;
+    } else {
+      R_.setZero();
+      for (Index j = 0; j < Nu; ++j) R_.block(j * m, j * m, m, m) = ws_R_;
+    }
     cost_.H = Huu;
     for (Index j = 0; j < Np; ++j) {
       const auto Zj = pred_.Z.middleRows(j * p, p);
@@ -443,8 +452,8 @@ class Controller {
       }
     }
     // H = R_u + Z'Q_pZ, F_r = −Z'Q_p, F_x = Z'Q_pW with the new W, Z (lazy: no allocation).
-    mu_Fr_.noalias() = mu_Z_.transpose().lazyProduct(Qp_);  // Z'Q_p for now
-    mu_Hc_ = Ru_;
+    detail::weighted_transpose_into<Scalar>(mu_Z_, Q_, p, mu_Fr_);  // Z'Q_p for now
+    detail::stacked_weight_into<Scalar>(R_, m, mu_Hc_);
     mu_Hc_.noalias() += mu_Fr_.lazyProduct(mu_Z_);
     mu_Fx_.noalias() = mu_Fr_.lazyProduct(mu_W_);
     mu_Fr_ = -mu_Fr_;
@@ -480,7 +489,7 @@ class Controller {
   std::size_t memory_bytes() const {
     using detail::bytes_of;
     std::size_t s = bytes_of(model_.Phi()) + bytes_of(model_.Gamma()) + bytes_of(model_.C());
-    s += bytes_of(pred_.W) + bytes_of(pred_.Z) + bytes_of(Qp_) + bytes_of(Ru_);
+    s += bytes_of(pred_.W) + bytes_of(pred_.Z) + bytes_of(Q_) + bytes_of(R_);
     s += bytes_of(cost_.H) + bytes_of(cost_.F_x) + bytes_of(cost_.F_r);
     s += bytes_of(cons_.A) + bytes_of(cons_.b0) + bytes_of(cons_.B_x) + bytes_of(cons_.B_u);
     s += bytes_of(cons_.A_eq) + bytes_of(cons_.b_eq0) + bytes_of(cons_.B_eq_x);
@@ -713,7 +722,7 @@ class Controller {
   Model model_;
   DecisionVariable decision_;
   Prediction<Scalar, N> pred_;
-  Matrix Qp_, Ru_;
+  Matrix Q_, R_;  // the weights as given: per step (p x p, m x m) or stacked (checked_weight)
   CondensedCost<Scalar, N> cost_;
   StackedConstraints<Scalar, N, M> cons_;
   Solver solver_;

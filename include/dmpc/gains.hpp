@@ -59,6 +59,72 @@ CondensedCost<Scalar, N> condensed_cost(const Prediction<Scalar, N>& pr, const M
 }
 
 namespace detail {
+/// C = Z'Q_p (the −F_r of eq. (35)) into preallocated C (Nu m x Np q) for the output weight per
+/// step (Q is q x q: Q_p = I_Np ⊗ Q, taken block by block: Np q² Nu m products instead of
+/// (Np q)² Nu m) or stacked (Np q square). Coefficient-based products: no allocation.
+template <typename Scalar>
+void weighted_transpose_into(const Eigen::Ref<const MatrixX<Scalar>>& Z,
+                             const Eigen::Ref<const MatrixX<Scalar>>& Q, Index q,
+                             Eigen::Ref<MatrixX<Scalar>> C) {
+  if (Q.rows() != q) {
+    C.noalias() = Z.transpose().lazyProduct(Q);
+    return;
+  }
+  for (Index j = 0; j < Z.rows() / q; ++j)
+    C.middleCols(j * q, q).noalias() = Z.middleRows(j * q, q).transpose().lazyProduct(Q);
+}
+/// H = R_u (eq. (10)'s input weight) into preallocated H (Nu m square) for R per step (m x m:
+/// R_u = I_Nu ⊗ R) or stacked. No allocation.
+template <typename Scalar>
+void stacked_weight_into(const Eigen::Ref<const MatrixX<Scalar>>& R, Index m,
+                         Eigen::Ref<MatrixX<Scalar>> H) {
+  if (R.rows() == H.rows()) {
+    H = R;
+    return;
+  }
+  H.setZero();
+  for (Index j = 0; j < H.rows() / m; ++j) H.block(j * m, j * m, m, m) = R;
+}
+}  // namespace detail
+
+/// \brief H, F_x and F_r of the condensed cost (eq. (11), §1) with the weights as checked_weight
+/// keeps them: Q per step (q x q, Q_p = I_Np ⊗ Q) or stacked (Np q square), R per step (m x m)
+/// or stacked. The same matrices as the overload with the expanded weights, without forming
+/// them: Z'Q_p block by block, and Z'Q_p Z over the columns each row block of Z reaches (Z is
+/// block lower triangular, eq. (9): step j's prediction sees the inputs up to step j), so a
+/// long horizon costs about a third of the dense product.
+template <typename Scalar, int N>
+CondensedCost<Scalar, N> condensed_cost(const Prediction<Scalar, N>& pr, const MatrixX<Scalar>& Q,
+                                        const MatrixX<Scalar>& R, Index m) {
+  CondensedCost<Scalar, N> c;
+  const Index q = pr.q, nU = pr.Z.cols(), rows = pr.Z.rows();
+  MatrixX<Scalar> ZtQ(nU, rows);  // Z'Q_p
+  if (Q.rows() == q)
+    detail::weighted_transpose_into<Scalar>(pr.Z, Q, q, ZtQ);
+  else
+    ZtQ = detail::multiply<Scalar>(pr.Z.transpose(), Q);
+  c.F_r = -ZtQ;
+  c.H.resize(nU, nU);
+  detail::stacked_weight_into<Scalar>(R, m, c.H);
+  if (Q.rows() == q) {
+    // H += Σ_j (Z_j'Q) Z_j over the leading columns of row block j that hold a nonzero (found
+    // from the data, not assumed: the rest of Z_j, and so of the rows of Z_j'Q, is zero).
+    for (Index j = 0; j < rows / q; ++j) {
+      Index reach = nU;
+      while (reach > 0 && pr.Z.block(j * q, reach - 1, q, 1).cwiseAbs().maxCoeff() == Scalar(0))
+        --reach;
+      if (reach == 0) continue;
+      c.H.topLeftCorner(reach, reach).noalias() +=
+          ZtQ.block(0, j * q, reach, q).lazyProduct(pr.Z.block(j * q, 0, q, reach));
+    }
+  } else {
+    c.H += detail::multiply<Scalar>(ZtQ, pr.Z);
+  }
+  c.F_x = detail::multiply<Scalar>(ZtQ, MatrixX<Scalar>(pr.W));  // Z'Q_p W
+  return c;
+}
+
+namespace detail {
 /// Throws unless `L` (the Cholesky factor of H = R + Z'QZ, `factored` = the factorisation
 /// succeeded) is numerically nonsingular: smallest pivot² > n·eps·max H_ii, the test the QP
 /// solvers apply. The message is in terms of the weights, since R too small against Z'QZ is what

@@ -22,11 +22,11 @@ typename Derived::Scalar smallest_eigenvalue(const Eigen::MatrixBase<Derived>& S
 }
 
 namespace detail {
-/// stack_weight on a run-time sized matrix: one instantiation per scalar type, whatever the
-/// sizes or expression types the caller passes.
+/// The checks of stack_weight on a run-time sized matrix (one instantiation per scalar type):
+/// block x block or (count·block)-square, symmetric, ⪰ 0 (or ≻ 0 when `positive_definite`).
 template <typename Scalar>
-MatrixX<Scalar> stack_weight_impl(const MatrixX<Scalar>& W, Index block, Index count,
-                                  const std::string& name, bool positive_definite) {
+void check_weight_impl(const MatrixX<Scalar>& W, Index block, Index count, const std::string& name,
+                       bool positive_definite) {
   const Index full = block * count;
   require((W.rows() == block && W.cols() == block) || (W.rows() == full && W.cols() == full),
           cat(name, ": wrong size: expected ", block, "x", block, " (per step) or ", full, "x",
@@ -40,6 +40,14 @@ MatrixX<Scalar> stack_weight_impl(const MatrixX<Scalar>& W, Index block, Index c
   else
     require(lmin >= -tol,
             cat(name, ": not positive semidefinite (smallest eigenvalue ", lmin, ")"));
+}
+/// stack_weight on a run-time sized matrix: one instantiation per scalar type, whatever the
+/// sizes or expression types the caller passes.
+template <typename Scalar>
+MatrixX<Scalar> stack_weight_impl(const MatrixX<Scalar>& W, Index block, Index count,
+                                  const std::string& name, bool positive_definite) {
+  check_weight_impl(W, block, count, name, positive_definite);
+  const Index full = block * count;
   if (W.rows() == full) return W;
   MatrixX<Scalar> S = MatrixX<Scalar>::Zero(full, full);
   for (Index i = 0; i < count; ++i) S.block(i * block, i * block, block, block) = W;
@@ -59,6 +67,20 @@ MatrixX<typename Derived::Scalar> stack_weight(const Eigen::MatrixBase<Derived>&
   using Scalar = typename Derived::Scalar;
   return detail::stack_weight_impl<Scalar>(detail::dynamic_copy(W), block, count, name,
                                            positive_definite);
+}
+
+/// \brief The checks of stack_weight without the expansion: returns W as given, a block x block
+/// matrix (standing for I_count ⊗ W) or the (count·block)-square stacked weight. The controller
+/// keeps its weights in this form, so that a per-step weight costs block² entries instead of
+/// (count·block)² and the condensed products run block by block (condensed_cost's overload).
+template <typename Derived>
+MatrixX<typename Derived::Scalar> checked_weight(const Eigen::MatrixBase<Derived>& W, Index block,
+                                                 Index count, const std::string& name,
+                                                 bool positive_definite) {
+  using Scalar = typename Derived::Scalar;
+  MatrixX<Scalar> copy = detail::dynamic_copy(W);
+  detail::check_weight_impl<Scalar>(copy, block, count, name, positive_definite);
+  return copy;
 }
 
 /// Q_p = I_Np ⊗ Q (or the stacked Q as given), Q = Q' ⪰ 0 — the output weight of eq. (10).

@@ -127,15 +127,14 @@ class DualActiveSetSolver {
   template <typename DH, typename DA, typename DE>
   DualActiveSetSolver(const Eigen::MatrixBase<DH>& H, const Eigen::MatrixBase<DA>& A,
                       const Eigen::MatrixBase<DE>& A_eq, const Settings& settings = Settings()) {
-    init(detail::dynamic_copy(H), detail::dynamic_copy(A), detail::dynamic_copy(A_eq),
-         settings);  // one instantiation of init
+    init(H, A, A_eq, settings);  // one instantiation of init (a MatrixX binds without a copy)
   }
 
   /// Builds the solver for a QP without equality constraints (see the main constructor).
   template <typename DH, typename DA>
   DualActiveSetSolver(const Eigen::MatrixBase<DH>& H, const Eigen::MatrixBase<DA>& A,
                       const Settings& settings = Settings()) {
-    init(detail::dynamic_copy(H), detail::dynamic_copy(A), Matrix(0, H.cols()), settings);
+    init(H, A, Matrix(0, H.cols()), settings);
   }
 
   /// \brief Solves the QP for new data f (n), b (m; entries may be +inf: row ignored) and
@@ -452,9 +451,8 @@ class DualActiveSetSolver {
   }
 
  private:
-  template <typename DH, typename DA, typename DE>
-  void init(const Eigen::MatrixBase<DH>& H, const Eigen::MatrixBase<DA>& A,
-            const Eigen::MatrixBase<DE>& A_eq, const Settings& settings) {
+  void init(const Eigen::Ref<const Matrix>& H, const Eigen::Ref<const Matrix>& A,
+            const Eigen::Ref<const Matrix>& A_eq, const Settings& settings) {
     const std::string who = "DualActiveSetSolver: ";
     detail::require(H.rows() >= 1, who + "H: must have at least one row");
     detail::check_symmetric(H, who + "H");
@@ -759,31 +757,41 @@ class DualActiveSetSolver {
   // Stores the rows of A compactly: a row with one nonzero is a bound coef * e_j; other rows
   // are kept once per direction up to sign (MPC stacks [-G; G], eqs. (21), (23)), so A U costs
   // one product with the distinct directions.
-  template <typename DA>
-  void compress_rows(const Eigen::MatrixBase<DA>& A) {
+  void compress_rows(const Eigen::Ref<const Matrix>& A) {
     inv_norm_.resize(m_);
     nrm_.resize(m_);
     coef_.resize(m_);
     ref_.assign(static_cast<std::size_t>(m_), -1);
+    // Per row: squared norm, nonzero count, last nonzero column and the sort key, in one pass
+    // down the columns (A is column-major: a pass along the rows strides m entries per access,
+    // which dominated the construction of long horizons).
+    const std::size_t mz = static_cast<std::size_t>(m_);
+    std::vector<Scalar> sq(mz, Scalar(0)), rkey(mz, Scalar(0));
+    std::vector<Eigen::Index> nnz(mz, 0), lastc(mz, 0);
+    for (Eigen::Index j = 0; j < n_; ++j) {
+      const Scalar wj = Scalar(1) + Scalar(0.6180339887) * Scalar(j);
+      const Scalar* a = A.col(j).data();
+      for (std::size_t i = 0; i < mz; ++i) {
+        const Scalar v = a[i];
+        sq[i] += v * v;
+        rkey[i] += std::abs(v) * wj;
+        if (v != Scalar(0)) {
+          ++nnz[i];
+          lastc[i] = j;
+        }
+      }
+    }
     std::vector<std::pair<Scalar, Eigen::Index>> keys;
     for (Eigen::Index i = 0; i < m_; ++i) {
-      const Scalar nrm = A.row(i).norm();
+      const std::size_t iz = static_cast<std::size_t>(i);
+      const Scalar nrm = std::sqrt(sq[iz]);
       nrm_(i) = nrm;
       inv_norm_(i) = nrm > Scalar(0) ? Scalar(1) / nrm : Scalar(1);
-      Eigen::Index nnz = 0, last = 0;
-      Scalar key = 0;
-      for (Eigen::Index j = 0; j < n_; ++j) {
-        if (A(i, j) != Scalar(0)) {
-          ++nnz;
-          last = j;
-        }
-        key += std::abs(A(i, j)) * (Scalar(1) + Scalar(0.6180339887) * Scalar(j));
-      }
-      if (nnz <= 1) {
-        ref_[static_cast<std::size_t>(i)] = -1 - last;
-        coef_(i) = A(i, last);
+      if (nnz[iz] <= 1) {
+        ref_[iz] = -1 - lastc[iz];
+        coef_(i) = A(i, lastc[iz]);
       } else {
-        keys.emplace_back(key, i);
+        keys.emplace_back(rkey[iz], i);
       }
     }
     std::sort(keys.begin(), keys.end());
@@ -816,8 +824,7 @@ class DualActiveSetSolver {
     // above row start_j: the lower block-triangular Z of eq. (9) costs about half a product.
     std::vector<Eigen::Index> last(rep_row.size(), 0), order(rep_row.size());
     for (std::size_t dir = 0; dir < rep_row.size(); ++dir) {
-      for (Eigen::Index j = 0; j < n_; ++j)
-        if (A(rep_row[dir], j) != Scalar(0)) last[dir] = j;
+      last[dir] = lastc[static_cast<std::size_t>(rep_row[dir])];
       order[dir] = static_cast<Eigen::Index>(dir);
     }
     std::stable_sort(order.begin(), order.end(), [&last](Eigen::Index a, Eigen::Index b) {

@@ -289,6 +289,42 @@ TEST(NoAllocation, TrackingMpcStepWithEveryEstimator) {
   }
 }
 
+// Adaptive MPC on the tracking layer: TrackingMpc::update_model (model and operating point)
+// between steps with the time-varying Kalman filter, allocation-free after
+// enable_model_updates().
+TEST(NoAllocation, TrackingUpdateModel) {
+  const Eigen::MatrixXd Phi = dmpc_test::random_dynamics(3, 0.9);
+  const Eigen::MatrixXd Gamma = dmpc_test::random_matrix(3, 2), C = dmpc_test::random_matrix(2, 3);
+  dmpc::TrackingDesign<double> d(dmpc::DiscreteModel<double>(Phi, Gamma, C), 10, 3);
+  d.input_limits(-1.0, 1.0);
+  d.rate_limits(-0.5, 0.5);
+  d.output_limits(-3.0, 3.0);
+  d.time_varying_kalman(0.01 * Eigen::MatrixXd::Identity(5, 5),
+                        0.1 * Eigen::MatrixXd::Identity(2, 2), Eigen::MatrixXd::Identity(5, 5));
+  dmpc::TrackingMpc<double> mpc(d);
+  mpc.enable_model_updates();
+  Eigen::MatrixXd Phi_k = Phi;
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(3), xn = x, y = Eigen::VectorXd::Zero(2),
+                  xop = Eigen::VectorXd::Zero(3), uop = Eigen::VectorXd::Zero(2),
+                  yop = Eigen::VectorXd::Zero(2), fop = Eigen::VectorXd::Zero(3);
+  const Eigen::VectorXd r = Eigen::VectorXd::Constant(2, 0.5);
+  int updated = 0;
+  const long n = allocations_in([&] {
+    for (int k = 0; k < 30; ++k) {
+      Phi_k(0, 0) = Phi(0, 0) * (1.0 + 0.005 * k);
+      xop(0) = 0.01 * k;
+      updated += mpc.update_model(Phi_k, Gamma, C, xop, uop, yop, fop);
+      y.noalias() = C * x;
+      mpc.step(y, r);
+      xn.noalias() = Phi * x;
+      xn.noalias() += Gamma * mpc.input();
+      x.swap(xn);
+    }
+  });
+  EXPECT_EQ(n, 0);
+  EXPECT_EQ(updated, 30);
+}
+
 // Online model and weight changes (LTV / adaptive MPC): update_model and update_weights between
 // steps, allocation-free once enable_model_updates() has sized the workspaces.
 TEST(NoAllocation, ControllerUpdateModelAndWeights) {

@@ -412,6 +412,123 @@ TEST(TrackingMpc, UpdateLimitsByHandle) {
 
 namespace {
 
+// Adaptive MPC: after update_model (a new plant model and operating point) the TrackingMpc is
+// the one built from scratch on them — its Controller (W, Z, the stacked rows, H, F_x, F_r), its
+// estimator's model and offsets and, from the same estimate, its closed loop on the new plant
+// (an independent construction).
+TEST(TrackingMpc, UpdateModelEqualsAFreshBuild) {
+  const Index n = 3, m = 2, p = 2, ne = n + p;
+  const MatrixXd Phi1 = dmpc_test::random_dynamics(n, 0.9),
+                 Phi2 = dmpc_test::random_dynamics(n, 0.8);
+  const MatrixXd G1 = dmpc_test::random_matrix(n, m), G2 = dmpc_test::random_matrix(n, m);
+  const MatrixXd C1 = dmpc_test::random_matrix(p, n), C2 = dmpc_test::random_matrix(p, n);
+  const VectorXd z3 = VectorXd::Zero(n), z2 = VectorXd::Zero(m);
+  const VectorXd xop2 = dmpc_test::random_matrix(n, 1), uop2 = 0.2 * dmpc_test::random_matrix(m, 1),
+                 yop2 = dmpc_test::random_matrix(p, 1),
+                 fop2 = 0.05 * dmpc_test::random_matrix(n, 1);
+  auto design = [&](const MatrixXd& Phi, const MatrixXd& G, const MatrixXd& C, const VectorXd& xop,
+                    const VectorXd& uop, const VectorXd& yop, const VectorXd& fop) {
+    Design d(dmpc::DiscreteModel<double>(Phi, G, C), 12, 4);
+    d.operating_point(xop, uop, yop, fop);
+    d.weights(MatrixXd::Identity(p, p), 0.01 * MatrixXd::Identity(m, m),
+              0.1 * MatrixXd::Identity(m, m));
+    d.input_limits(-1.0, 1.0);
+    d.rate_limits(-0.5, 0.5);
+    d.output_limits(-4.0, 4.0);
+    d.state_limits(-6.0, 6.0);
+    d.time_varying_kalman(0.01 * MatrixXd::Identity(ne, ne), 0.1 * MatrixXd::Identity(p, p),
+                          MatrixXd::Identity(ne, ne));
+    return d;
+  };
+  Tracking a(design(Phi1, G1, C1, z3, z2, VectorXd::Zero(p), z3));
+  const Tracking b(design(Phi2, G2, C2, xop2, uop2, yop2, fop2));
+  EXPECT_FALSE(a.update_model(Phi2, G2, C2, xop2, uop2, yop2, fop2));  // not enabled yet
+  a.enable_model_updates();
+  ASSERT_TRUE(a.update_model(Phi2, G2, C2, xop2, uop2, yop2, fop2));
+  auto close = [](const MatrixXd& x, const MatrixXd& y) {
+    return x.rows() == y.rows() && x.cols() == y.cols() &&
+           (x - y).cwiseAbs().maxCoeff() <= 1e-10 * std::max(1.0, y.cwiseAbs().maxCoeff());
+  };
+  const auto &ca = a.controller(), &cb = b.controller();
+  EXPECT_TRUE(close(ca.model().Phi(), cb.model().Phi()));
+  EXPECT_TRUE(close(ca.model().Gamma(), cb.model().Gamma()));
+  EXPECT_TRUE(close(ca.model().C(), cb.model().C()));
+  EXPECT_TRUE(close(ca.prediction().W, cb.prediction().W));
+  EXPECT_TRUE(close(ca.prediction().Z, cb.prediction().Z));
+  EXPECT_TRUE(close(ca.constraints().A, cb.constraints().A));
+  EXPECT_TRUE(close(ca.constraints().b0, cb.constraints().b0));
+  EXPECT_TRUE(close(ca.constraints().B_x, cb.constraints().B_x));
+  EXPECT_TRUE(close(ca.cost().H, cb.cost().H));
+  EXPECT_TRUE(close(ca.cost().F_x, cb.cost().F_x));
+  EXPECT_TRUE(close(ca.cost().F_r, cb.cost().F_r));
+  EXPECT_TRUE(close(a.estimator_model().Phi(), b.estimator_model().Phi()));
+  EXPECT_TRUE(close(a.estimator_model().Gamma(), b.estimator_model().Gamma()));
+  EXPECT_TRUE(close(a.estimator_model().C(), b.estimator_model().C()));
+  EXPECT_TRUE(close(a.plant_Phi(), Phi2));
+  const auto* ka = dynamic_cast<const dmpc::KalmanFilter<double>*>(&a.estimator());
+  const auto* kb = dynamic_cast<const dmpc::KalmanFilter<double>*>(&b.estimator());
+  ASSERT_TRUE(ka != nullptr && kb != nullptr);
+  EXPECT_TRUE(close(ka->Phi(), kb->Phi()));
+  EXPECT_TRUE(close(ka->C(), kb->C()));
+  EXPECT_TRUE(close(ka->drive(), kb->drive()));
+  EXPECT_TRUE(close(ka->output_operating_point(), kb->output_operating_point()));
+  // The same closed loop from the same estimate: the plant x⁺ = x_op + f_op + Φ(x − x_op) +
+  // Γ(u − u_op), y = y_op + C(x − x_op), started at x_op, with a reference off the nominal output.
+  Tracking bb(design(Phi2, G2, C2, xop2, uop2, yop2, fop2));
+  a.reset_estimate(xop2);
+  bb.reset_estimate(xop2);
+  a.set_previous_input(uop2);
+  bb.set_previous_input(uop2);
+  VectorXd x = xop2;
+  const VectorXd r = yop2 + (VectorXd(p) << 0.3, -0.2).finished();
+  for (int k = 0; k < 40; ++k) {
+    const VectorXd y = yop2 + C2 * (x - xop2);
+    const auto sa = a.step(y, r), sb = bb.step(y, r);
+    ASSERT_EQ(sa, sb) << "step " << k;
+    EXPECT_LT((a.input() - bb.input()).cwiseAbs().maxCoeff(), 1e-8) << "step " << k;
+    EXPECT_LT((a.target_input() - bb.target_input()).cwiseAbs().maxCoeff(), 1e-8) << k;
+    EXPECT_LE(a.input().cwiseAbs().maxCoeff(), 1.0);
+    x = xop2 + fop2 + Phi2 * (x - xop2) + G2 * (bb.input() - uop2);
+  }
+  // Rejected, nothing changed: wrong size, non-finite entry.
+  const MatrixXd H_before = a.controller().cost().H;
+  EXPECT_FALSE(a.update_model(MatrixXd::Identity(n + 1, n + 1), G1, C1));
+  MatrixXd bad = Phi1;
+  bad(1, 2) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(a.update_model(bad, G1, C1));
+  EXPECT_FALSE(a.update_model(Phi1, G1, C1, xop2, uop2, yop2, VectorXd::Zero(n + 1)));
+  EXPECT_EQ(a.controller().cost().H, H_before);
+  EXPECT_TRUE(close(a.plant_Phi(), Phi2));
+  // The three-argument form keeps the operating point: the fresh build on model 1 at op 2.
+  ASSERT_TRUE(a.update_model(Phi1, G1, C1));
+  const Tracking c(design(Phi1, G1, C1, xop2, uop2, yop2, fop2));
+  EXPECT_TRUE(close(a.controller().cost().H, c.controller().cost().H));
+  EXPECT_TRUE(close(a.controller().constraints().B_x, c.controller().constraints().B_x));
+  EXPECT_TRUE(close(a.controller().model().Phi(), c.controller().model().Phi()));
+  // An input disturbance model: B_d = Γ follows the new Γ (prediction and estimator models).
+  auto input_design = [&](const MatrixXd& Phi, const MatrixXd& G, const MatrixXd& C) {
+    Design d = design(Phi, G, C, xop2, uop2, yop2, fop2);
+    d.disturbance_model(dmpc::DisturbanceModel::input);
+    d.time_varying_kalman(0.01 * MatrixXd::Identity(n + m, n + m), 0.1 * MatrixXd::Identity(p, p),
+                          MatrixXd::Identity(n + m, n + m));
+    return d;
+  };
+  Tracking ai(input_design(Phi1, G1, C1));
+  const Tracking bi(input_design(Phi2, G2, C2));
+  ai.enable_model_updates();
+  ASSERT_TRUE(ai.update_model(Phi2, G2, C2));
+  EXPECT_TRUE(close(ai.B_d(), G2));
+  EXPECT_TRUE(close(ai.controller().model().Phi(), bi.controller().model().Phi()));
+  EXPECT_TRUE(close(ai.estimator_model().Phi(), bi.estimator_model().Phi()));
+  EXPECT_TRUE(close(ai.controller().cost().H, bi.controller().cost().H));
+  // A steady-state Kalman gain is designed for one model: refused.
+  Design ds(dmpc::DiscreteModel<double>(Phi1, G1, C1), 12, 4);
+  ds.input_limits(-1.0, 1.0);
+  Tracking s(ds);
+  s.enable_model_updates();
+  EXPECT_FALSE(s.update_model(Phi2, G2, C2));
+}
+
 // Online weights: after update_weights the controller's H, F_x, F_r and its closed loop are
 // those of a controller built with the new weights (an independent construction).
 TEST(TrackingMpc, UpdateWeightsEqualsAFreshBuild) {

@@ -72,6 +72,20 @@ class StateEstimator {
   virtual void set_operating_point(Eigen::Ref<const VectorX<Scalar>> u_op,
                                    Eigen::Ref<const VectorX<Scalar>> y_op,
                                    Eigen::Ref<const VectorX<Scalar>> drive) = 0;
+  /// \brief Adaptive / LTV estimation: replaces the model by Φ (n x n), Γ (n x m), C (p x n)
+  /// of the same sizes; the estimate, covariance and operating point stay. Returns false,
+  /// changing nothing, on a wrong size or a non-finite entry — and always for an estimator whose
+  /// gain was designed for one model (SteadyKalmanFilter, LuenbergerEstimator, the default):
+  /// build a new one then. KalmanFilter (time-varying: its covariance is propagated with the new
+  /// model, the reason MATLAB's adaptive MPC uses one) and MeasuredState accept. Allocation-free,
+  /// never throws.
+  virtual bool update_model(Eigen::Ref<const MatrixX<Scalar>> /*Phi*/,
+                            Eigen::Ref<const MatrixX<Scalar>> /*Gamma*/,
+                            Eigen::Ref<const MatrixX<Scalar>> /*C*/) {
+    return false;
+  }
+  /// Whether update_model() accepts a model of the right size (false by default).
+  virtual bool accepts_model_updates() const { return false; }
 
  protected:
   /// \name Copy and move for the implementations (clone()), not through the interface
@@ -157,9 +171,11 @@ class EstimatorCore : public StateEstimator<Scalar> {
   /// Set-up check of a vector argument (throws).
   void check_vector(const Eigen::Ref<const VectorX<Scalar>>& v, Index size,
                     const char* name) const {
-    require(v.size() == size,
-            cat(thing_, ": ", name, ": wrong size: expected ", size, ", got ", v.size()));
-    check_finite(v, thing_ + ": " + name);
+    // The messages are formatted only on a fault: a valid call allocates nothing (TrackingMpc
+    // moves the operating point between steps).
+    if (v.size() != size)
+      require(false, cat(thing_, ": ", name, ": wrong size: expected ", size, ", got ", v.size()));
+    if (!v.allFinite()) check_finite(v, thing_ + ": " + name);
   }
   /// What a derived estimator restarts besides x̂ and the innovation.
   virtual void on_reset() {}
@@ -221,6 +237,19 @@ class ModelEstimatorCore : public EstimatorCore<Scalar> {
         Gamma_(Gamma),
         C_(C) {}
 
+  /// Replaces Φ, Γ, C by finite matrices of the same sizes; false (nothing changed) otherwise.
+  bool assign_model(const Eigen::Ref<const MatrixX<Scalar>>& Phi,
+                    const Eigen::Ref<const MatrixX<Scalar>>& Gamma,
+                    const Eigen::Ref<const MatrixX<Scalar>>& C) {
+    if (Phi.rows() != Phi_.rows() || Phi.cols() != Phi_.cols() || Gamma.rows() != Gamma_.rows() ||
+        Gamma.cols() != Gamma_.cols() || C.rows() != C_.rows() || C.cols() != C_.cols())
+      return false;
+    if (!Phi.allFinite() || !Gamma.allFinite() || !C.allFinite()) return false;
+    Phi_ = Phi;
+    Gamma_ = Gamma;
+    C_ = C;
+    return true;
+  }
   /// e ← y − y_op − C x̂.
   void innovate(const Eigen::Ref<const VectorX<Scalar>>& y) {
     this->e_ = y - this->y_op_;
@@ -447,6 +476,14 @@ class KalmanFilter : public detail::ModelEstimatorCore<Scalar> {
   const MatrixX<Scalar>& gain() const { return M_; }
   /// The predictor gain L of the last predict() after a correct() (0 before the first).
   const MatrixX<Scalar>& predictor_gain() const { return L_; }
+
+  /// \copydoc StateEstimator::update_model
+  bool update_model(Eigen::Ref<const MatrixX<Scalar>> Phi, Eigen::Ref<const MatrixX<Scalar>> Gamma,
+                    Eigen::Ref<const MatrixX<Scalar>> C) override {
+    return this->assign_model(Phi, Gamma, C);
+  }
+  /// True: the time-varying filter takes a new model at any step.
+  bool accepts_model_updates() const override { return true; }
 
   /// Replaces the current covariance (n x n, symmetric, ⪰ 0). Set-up call: throws.
   template <typename DP>
@@ -700,6 +737,16 @@ class MeasuredState : public detail::EstimatorCore<Scalar> {
   std::unique_ptr<StateEstimator<Scalar>> clone() const override {
     return std::make_unique<MeasuredState>(*this);
   }
+  /// There is no model to replace: true for finite Φ (n x n), Γ (n x m), C (n x n), which are
+  /// not used.
+  bool update_model(Eigen::Ref<const MatrixX<Scalar>> Phi, Eigen::Ref<const MatrixX<Scalar>> Gamma,
+                    Eigen::Ref<const MatrixX<Scalar>> C) override {
+    const Index n = this->states(), m = this->inputs();
+    return Phi.rows() == n && Phi.cols() == n && Gamma.rows() == n && Gamma.cols() == m &&
+           C.rows() == n && C.cols() == n && Phi.allFinite() && Gamma.allFinite() && C.allFinite();
+  }
+  /// True (see update_model()).
+  bool accepts_model_updates() const override { return true; }
 
  private:
   static Index check_n(Index n) {

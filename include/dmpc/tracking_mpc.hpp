@@ -514,6 +514,87 @@ class TrackingMpc {
     return target_weights();  // positive definite by construction: succeeds
   }
 
+  /// \brief Allocates the workspaces update_model() needs (the inner Controller's
+  /// Controller::enable_model_updates() and copies of the augmented models): a set-up call, so
+  /// that update_model() itself never allocates.
+  void enable_model_updates() {
+    ctrl_.enable_model_updates();
+    const Index n = n_, m = m_;
+    mu_Phi_ = Phi_;
+    mu_Gamma_ = Gamma_;
+    mu_C_ = C_;
+    mu_xop_ = x_op_;
+    mu_uop_ = u_op_;
+    mu_yop_ = y_op_;
+    mu_fop_ = f_op_;
+    mu_cx_ = c_x_;
+    mu_cy_ = c_y_;
+    mu_Phi_z_ = ctrl_.model().Phi();
+    mu_Gamma_z_ = ctrl_.model().Gamma();
+    mu_C_z_ = ctrl_.model().C();
+    mu_Phi_e_ = est_model_.Phi();
+    mu_Gamma_e_ = est_model_.Gamma();
+    mu_C_e_ = est_model_.C();
+    mu_E_ = E_;
+    mu_drive_ = Vector::Zero(n + nd_);
+    mu_u0_ = Vector::Zero(m + nv_);
+    mu_y0_ = Vector::Zero(est_model_.outputs());
+    A_target_ = Matrix::Zero(2 * m, n + m);
+    A_target_.block(0, n, m, m).setIdentity();
+    A_target_.block(m, n, m, m) = -Matrix::Identity(m, m);
+  }
+
+  /// \brief Adaptive MPC (MATLAB's mpcmoveAdaptive with its Plant and Nominal arguments): a new
+  /// plant model Φ (n x n), Γ (n x m), C (p x n) — e.g. re-linearised as the plant moves — and
+  /// its operating point x_op (n), u_op (m), y_op (p), f_op (n, as operating_point()). Rebuilds
+  /// the prediction model on z, W, Z, the predicted output rows, H and its factor (through
+  /// Controller::update_model), the estimator's model and offsets, the steady-state target
+  /// equations, and the constant terms c_x, c_y; the disturbance model (B_d, C_d; an input
+  /// disturbance's B_d follows Γ), weights, limits, estimate and u[k−1] stay. Takes effect at
+  /// the next step. Needs enable_model_updates() first and an estimator that accepts a new
+  /// model (the time-varying Kalman filter of TrackingDesign::time_varying_kalman(), as MATLAB's
+  /// adaptive MPC uses; the state itself when measured without a disturbance model; a custom one
+  /// that implements StateEstimator::update_model) — a steady-state Kalman or Luenberger gain is
+  /// designed for one model. The construction-time detectability and target-rank checks are not
+  /// repeated; if the exact target's equations become singular, the least-squares target is
+  /// used. Allocation-free, never throws; false, changing nothing, without the workspaces, with a
+  /// terminal cost (a Riccati solution), on a wrong size or non-finite entry, or when the
+  /// Controller rejects the model (see Controller::update_model).
+  template <typename DPhi, typename DGamma, typename DC, typename DX, typename DU, typename DY,
+            typename DF>
+  bool update_model(const Eigen::MatrixBase<DPhi>& Phi, const Eigen::MatrixBase<DGamma>& Gamma,
+                    const Eigen::MatrixBase<DC>& C, const Eigen::MatrixBase<DX>& x_op,
+                    const Eigen::MatrixBase<DU>& u_op, const Eigen::MatrixBase<DY>& y_op,
+                    const Eigen::MatrixBase<DF>& f_op) {
+    if (mu_Phi_.rows() != n_) return false;  // enable_model_updates() not called
+    if (Phi.rows() != n_ || Phi.cols() != n_ || Gamma.rows() != n_ || Gamma.cols() != m_ ||
+        C.rows() != p_ || C.cols() != n_ || x_op.size() != n_ || u_op.size() != m_ ||
+        y_op.size() != p_ || f_op.size() != n_)
+      return false;
+    if (!Phi.allFinite() || !Gamma.allFinite() || !C.allFinite() || !x_op.allFinite() ||
+        !u_op.allFinite() || !y_op.allFinite() || !f_op.allFinite())
+      return false;
+    mu_Phi_ = Phi;
+    mu_Gamma_ = Gamma;
+    mu_C_ = C;
+    mu_xop_ = x_op;
+    mu_uop_ = u_op;
+    mu_yop_ = y_op;
+    mu_fop_ = f_op;
+    return install_model();
+  }
+  /// update_model() keeping the current operating point (x_op, u_op, y_op, f_op).
+  template <typename DPhi, typename DGamma, typename DC>
+  bool update_model(const Eigen::MatrixBase<DPhi>& Phi, const Eigen::MatrixBase<DGamma>& Gamma,
+                    const Eigen::MatrixBase<DC>& C) {
+    return update_model(Phi, Gamma, C, x_op_, u_op_, y_op_, f_op_);
+  }
+  /// The plant model in use: Φ (n x n), Γ (n x m), C (p x n) (the design's, or the last
+  /// update_model()'s).
+  const Matrix& plant_Phi() const { return Phi_; }
+  const Matrix& plant_Gamma() const { return Gamma_; }  ///< Γ of the plant model in use
+  const Matrix& plant_C() const { return C_; }          ///< C of the plant model in use
+
   /// Heap bytes held (Controller, estimator excluded, target solvers and buffers).
   std::size_t memory_bytes() const {
     using detail::bytes_of;
@@ -530,6 +611,7 @@ class TrackingMpc {
     Matrix Bd, Cd, Phi_e, Gamma_e, C_e, Phi_z, Gamma_z, C_z, Qz, P_term;
     Vector c_x, c_y;
     bool state_measured;
+    bool bd_is_gamma = false;  // an input disturbance model: B_d follows Γ in update_model()
 
     explicit Prepared(const Design& d) {
       n = d.states();
@@ -546,6 +628,7 @@ class TrackingMpc {
       } else if (kind == DisturbanceModel::input) {
         Bd = d.Gamma_;
         Cd = Matrix::Zero(p, m);
+        bd_is_gamma = true;
       } else if (kind == DisturbanceModel::custom) {
         Bd = d.Bd_custom_;
         Cd = d.Cd_custom_;
@@ -710,6 +793,13 @@ class TrackingMpc {
         target_eq_(target_solver(d, pr, true)),
         target_ls_(target_solver(d, pr, false)) {
     Ru_ = d.Ru_;
+    y_op_ = d.y_op_;
+    f_op_ = d.f_op_;
+    bv_dop_ = Vector::Zero(n_);
+    if (nv_ > 0) bv_dop_ = d.Bv_ * d.d_op_;
+    bd_is_gamma_ = pr.bd_is_gamma;
+    for (std::size_t g = 0; g < d.decls_.size(); ++g)
+      if (d.decls_[g].kind == Design::Kind::output) output_groups_.push_back(Index(g));
     target_setup();
     ue_ = Vector::Zero(m_ + nv_);
     z_ = Vector::Zero(pr.nz);
@@ -847,6 +937,7 @@ class TrackingMpc {
     E_.resize(ne, nv);
     E_ << Matrix::Identity(n, n) - Phi_, -Gamma_, C_, Matrix::Zero(p, m);
     exact_ = detail::row_rank<Scalar>(E_, Scalar(1e4) * Eigen::NumTraits<Scalar>::epsilon()) == ne;
+    exact_design_ = exact_;
     T_r_ = Matrix::Zero(nv, p);
     T_d_ = Matrix::Zero(nv, nd_);
     T_v_ = Matrix::Zero(nv, nv_);
@@ -925,6 +1016,89 @@ class TrackingMpc {
     t0_.noalias() += Tx.lazyProduct(c_x_);
     t0_.noalias() -= Ty.lazyProduct(c_y_);
     return true;
+  }
+
+  // update_model() after its checks: the new plant model and operating point are in mu_Phi_ …
+  // mu_fop_. Every matrix is formed in a preallocated workspace; the steps that can refuse (the
+  // target solvers, then the Controller) come first, and are undone if a later one refuses.
+  bool install_model() {
+    if (P_term_.size() > 0 || !est_->accepts_model_updates()) return false;
+    const Index n = n_, m = m_, p = p_, nd = nd_, i1 = mu_Phi_z_.cols() - 1;
+    // c_x = x_op + f_op − Φ x_op − Γ u_op − B_v d_op, c_y = y_op − C x_op.
+    mu_cx_ = mu_xop_ + mu_fop_;
+    mu_cx_ -= bv_dop_;
+    detail::gemv<Scalar>(n, n, mu_Phi_.data(), n, mu_xop_.data(), mu_cx_.data(), Scalar(-1), true);
+    detail::gemv<Scalar>(n, m, mu_Gamma_.data(), n, mu_uop_.data(), mu_cx_.data(), Scalar(-1),
+                         true);
+    mu_cy_ = mu_yop_;
+    detail::gemv<Scalar>(p, n, mu_C_.data(), p, mu_xop_.data(), mu_cy_.data(), Scalar(-1), true);
+    // The steady-state equations [I − Φ, −Γ; C, 0] of the target QPs.
+    mu_E_.topLeftCorner(n, n) = -mu_Phi_;
+    mu_E_.topLeftCorner(n, n).diagonal().array() += Scalar(1);
+    mu_E_.block(0, n, n, m) = -mu_Gamma_;
+    mu_E_.block(n, 0, p, n) = mu_C_;
+    if (!target_eq_.update_problem(H_eq_, A_target_, mu_E_)) return false;
+    if (!target_ls_.update_problem(H_ls_, A_target_, mu_E_.topRows(n))) {
+      target_eq_.update_problem(H_eq_, A_target_, E_);  // as before (it was accepted then)
+      return false;
+    }
+    // The prediction model on z = [x; d; w; u_prev; u_pp; 1] and the output-limit maps.
+    mu_Phi_z_ = ctrl_.model().Phi();
+    mu_Phi_z_.topLeftCorner(n, n) = mu_Phi_;
+    if (bd_is_gamma_) mu_Phi_z_.block(0, n, n, nd) = mu_Gamma_;
+    mu_Phi_z_.block(0, i1, n, 1) = mu_cx_;
+    mu_Gamma_z_ = ctrl_.model().Gamma();
+    mu_Gamma_z_.topRows(n) = mu_Gamma_;
+    mu_C_z_ = ctrl_.model().C();
+    mu_C_z_.block(0, 0, p, n) = mu_C_;
+    mu_C_z_.block(0, i1, p, 1) = mu_cy_;
+    output_maps(mu_C_, mu_cy_);
+    if (!ctrl_.update_model(mu_Phi_z_, mu_Gamma_z_, mu_C_z_)) {
+      output_maps(C_, c_y_);
+      target_eq_.update_problem(H_eq_, A_target_, E_);
+      target_ls_.update_problem(H_ls_, A_target_, E_.topRows(n));
+      return false;
+    }
+    // Accepted: the plant model, its operating point and everything derived from them.
+    Phi_ = mu_Phi_;
+    Gamma_ = mu_Gamma_;
+    C_ = mu_C_;
+    if (bd_is_gamma_) Bd_ = mu_Gamma_;
+    c_x_ = mu_cx_;
+    c_y_ = mu_cy_;
+    x_op_ = mu_xop_;
+    u_op_ = mu_uop_;
+    y_op_ = mu_yop_;
+    f_op_ = mu_fop_;
+    E_ = mu_E_;
+    // The estimator's model [[Φ, B_d], [0, I]], [[Γ, B_v], [0, 0]], [C, C_d] and offsets.
+    mu_Phi_e_ = est_model_.Phi();
+    mu_Phi_e_.topLeftCorner(n, n) = Phi_;
+    mu_Phi_e_.topRightCorner(n, nd) = Bd_;
+    mu_Gamma_e_ = est_model_.Gamma();
+    mu_Gamma_e_.topLeftCorner(n, m) = Gamma_;
+    mu_C_e_ = est_model_.C();
+    if (!state_measured_) mu_C_e_.leftCols(n) = C_;
+    est_model_.assign(mu_Phi_e_, mu_Gamma_e_, mu_C_e_);
+    est_->update_model(mu_Phi_e_, mu_Gamma_e_, mu_C_e_);  // accepts: checked above
+    mu_drive_.head(n) = c_x_;
+    if (state_measured_)
+      est_->set_operating_point(mu_u0_, mu_y0_, mu_drive_);  // finite, right sizes: no throw
+    else
+      est_->set_operating_point(mu_u0_, c_y_, mu_drive_);
+    // The target: Hessians (C'Q_y C), linear terms (x_op, u_op) and the exact target's map.
+    exact_ = exact_design_;
+    if (!target_weights()) exact_ = false;  // singular equations now: least squares only
+    return true;
+  }
+  // The output-limit declarations' maps on z: [C, C_d, 0, …, c_y] (Controller::update_model
+  // restacks their rows from them).
+  void output_maps(const Matrix& C, const Vector& cy) {
+    for (const Index g : output_groups_) {
+      Matrix& map = ctrl_.cons_.group_maps[std::size_t(g)];
+      map.leftCols(n_) = C;
+      map.col(map.cols() - 1) = cy;
+    }
   }
 
   // Per-channel bounds of u_s: the intersection of the hard input limits over their steps.
@@ -1088,6 +1262,14 @@ class TrackingMpc {
   Vector ue_, z_, rz_, xhat_, v_last_, xs_, us_, ys_, rhs_eq_, f_ls_, b_bounds_, v_, r_end_;
   ObserverStatus est_status_ = ObserverStatus::ok;
   TargetStatus target_status_ = TargetStatus::reachable;
+  // update_model(): the operating point's other terms, what follows the model, workspaces.
+  Vector y_op_, f_op_, bv_dop_;       // y_op, f_op, B_v d_op
+  bool bd_is_gamma_ = false;          // input disturbance model: B_d = Γ
+  bool exact_design_ = false;         // the exact target's equations had full rank at construction
+  std::vector<Index> output_groups_;  // declarations of output limits (maps contain C, c_y)
+  Matrix mu_Phi_, mu_Gamma_, mu_C_, mu_Phi_z_, mu_Gamma_z_, mu_C_z_, mu_Phi_e_, mu_Gamma_e_,
+      mu_C_e_, mu_E_, A_target_;
+  Vector mu_xop_, mu_uop_, mu_yop_, mu_fop_, mu_cx_, mu_cy_, mu_drive_, mu_u0_, mu_y0_;
 };
 
 }  // namespace dmpc

@@ -1178,33 +1178,35 @@ class TrackingMpc {
   }
 
   void compute_target() {
-    const auto dh = xhat_.tail(nd_);
-    const auto vk = v_last_.tail(nv_);  // end of the horizon (the current v without preview)
     bool done = false;
+    // Products through detail::gemv (plain loops at P1's sizes, where Eigen's dispatch costs
+    // more than the arithmetic); the disturbance and measured-disturbance estimates are the
+    // contiguous tails of xhat_ and v_last_ (v at the end of the horizon: the current v
+    // without preview).
+    const Scalar* dp = xhat_.data() + n_;
+    const Scalar* vp = nv_ > 0 ? v_last_.data() + (v_last_.size() - nv_) : nullptr;
     if (exact_) {
-      v_.noalias() = T_r_ * r_end_;
-      v_.noalias() += T_d_ * dh;
-      if (nv_ > 0) v_.noalias() += T_v_ * vk;
-      v_ += t0_;
+      v_ = t0_;
+      mv(T_r_, r_end_.data(), v_.data(), Scalar(1));
+      mv(T_d_, dp, v_.data(), Scalar(1));
+      if (nv_ > 0) mv(T_v_, vp, v_.data(), Scalar(1));
       done = within_bounds(v_.tail(m_));
     }
     TargetStatus st = TargetStatus::reachable;
     if (!done) {
       // e1 = B_d d̂ + B_v v + c_x (n), e2 = r − C_d d̂ − c_y (p).
-      auto e1 = rhs_eq_.head(n_);
-      e1 = c_x_;
-      e1.noalias() += Bd_ * dh;
-      if (nv_ > 0) e1.noalias() += Bv_ * vk;
-      auto e2 = rhs_eq_.tail(p_);
-      e2 = r_end_ - c_y_;
-      e2.noalias() -= Cd_ * dh;
+      rhs_eq_.head(n_) = c_x_;
+      mv(Bd_, dp, rhs_eq_.data(), Scalar(1));
+      if (nv_ > 0) mv(Bv_, vp, rhs_eq_.data(), Scalar(1));
+      rhs_eq_.tail(p_) = r_end_ - c_y_;
+      mv(Cd_, dp, rhs_eq_.data() + n_, Scalar(-1));
       QpStatus s = exact_ ? target_eq_.solve(f_eq_, b_bounds_, rhs_eq_) : QpStatus::infeasible;
       if (s == QpStatus::optimal) {
         v_ = target_eq_.solution();
       } else {
         // Least squares: f = −[C'Q (r − C_d d̂ − c_y); 0] − δ [x_op; R_s u_op].
-        f_ls_.head(n_).noalias() = CtQ_ * e2;
-        f_ls_.head(n_) = f_ls0_.head(n_) - f_ls_.head(n_);
+        f_ls_.head(n_) = f_ls0_.head(n_);
+        mv(CtQ_, rhs_eq_.data() + n_, f_ls_.data(), Scalar(-1));
         f_ls_.tail(m_) = f_ls0_.tail(m_);
         s = target_ls_.solve(f_ls_, b_bounds_, rhs_eq_.head(n_));
         if (s == QpStatus::optimal) {
@@ -1223,8 +1225,12 @@ class TrackingMpc {
     xs_ = v_.head(n_);
     us_ = v_.tail(m_);
     ys_ = c_y_;
-    ys_.noalias() += C_ * xs_;
-    ys_.noalias() += Cd_ * dh;
+    mv(C_, xs_.data(), ys_.data(), Scalar(1));
+    mv(Cd_, dp, ys_.data(), Scalar(1));
+  }
+  // y += alpha · A x for contiguous x, y (the kernels of detail/linalg.hpp).
+  static void mv(const Matrix& A, const Scalar* x, Scalar* y, Scalar alpha) {
+    detail::gemv<Scalar>(A.rows(), A.cols(), A.data(), A.rows(), x, y, alpha, true);
   }
   static bool positive_definite(const Matrix& S) {
     if (S.rows() == 0) return false;

@@ -130,23 +130,30 @@ struct StackedConstraints {
   Index variables() const { return decision_size + slacks(); }
 
   /// b = b0 + B_x x + B_u u[k−1] (eqs. (13)–(23)), into preallocated `b`. Allocation-free for
-  /// vectors with contiguous storage (an expression argument is evaluated into a temporary);
-  /// Controller::step calls this with its own copies of x[k] and u[k−1].
+  /// vectors with contiguous storage (an expression argument is evaluated into a temporary).
   void rhs(const Eigen::Ref<const VectorX<Scalar>>& x,
            const Eigen::Ref<const VectorX<Scalar>>& u_prev, Eigen::Ref<VectorX<Scalar>> b) const {
     eigen_assert(x.size() == B_x.cols() && u_prev.size() == B_u.cols() && b.size() == b0.size());
-    b = b0;
-    detail::gemv(b.size(), B_x.cols(), B_x.data(), B_x.rows(), x.data(), b.data(), Scalar(1), true);
-    detail::gemv(b.size(), B_u.cols(), B_u.data(), B_u.rows(), u_prev.data(), b.data(), Scalar(1),
-                 true);
+    rhs_into(x.data(), u_prev.data(), b.data());
   }
   /// b_eq = b_eq0 + B_eq_x x (Theorem 1's terminal equality), into preallocated `b_eq`
   /// (allocation-free as rhs).
   void eq_rhs(const Eigen::Ref<const VectorX<Scalar>>& x, Eigen::Ref<VectorX<Scalar>> b_eq) const {
     eigen_assert(x.size() == B_eq_x.cols() && b_eq.size() == b_eq0.size());
-    b_eq = b_eq0;
-    detail::gemv(b_eq.size(), B_eq_x.cols(), B_eq_x.data(), B_eq_x.rows(), x.data(), b_eq.data(),
-                 Scalar(1), true);
+    eq_rhs_into(x.data(), b_eq.data());
+  }
+  /// rhs() on raw contiguous storage: x (n), u_prev (m), b (rows). Controller::step's form.
+  void rhs_into(const Scalar* x, const Scalar* u_prev, Scalar* b) const {
+    const Index rows = b0.size();
+    for (Index i = 0; i < rows; ++i) b[i] = b0(i);
+    detail::gemv(rows, B_x.cols(), B_x.data(), B_x.rows(), x, b, Scalar(1), true);
+    detail::gemv(rows, B_u.cols(), B_u.data(), B_u.rows(), u_prev, b, Scalar(1), true);
+  }
+  /// eq_rhs() on raw contiguous storage: x (n), b_eq (equality rows).
+  void eq_rhs_into(const Scalar* x, Scalar* b_eq) const {
+    const Index rows = b_eq0.size();
+    for (Index i = 0; i < rows; ++i) b_eq[i] = b_eq0(i);
+    detail::gemv(rows, B_eq_x.cols(), B_eq_x.data(), B_eq_x.rows(), x, b_eq, Scalar(1), true);
   }
 };
 

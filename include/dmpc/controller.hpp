@@ -198,8 +198,8 @@ class Controller {
     detail::gemv(nU, nr, Fr.data(), Fr.rows(), rk_.data(), f_.data(), Scalar(1), true);
     if (!f_.head(nU).allFinite()) return fallback(QpStatus::invalid_input);  // overflowed
     // b = b0 + B_x x + B_u u[k−1], b_eq = b_eq0 + B_eq_x x.
-    cons_.rhs(xk_, u_prev_, b_);
-    if (beq_.size() > 0) cons_.eq_rhs(xk_, beq_);
+    cons_.rhs_into(xk_.data(), u_prev_.data(), b_.data());
+    if (beq_.size() > 0) cons_.eq_rhs_into(xk_.data(), beq_.data());
     if (!rhs_meaningful()) return fallback(QpStatus::invalid_input);
     status_ = solver_.solve(f_, b_, beq_);
     const bool usable = status_ == QpStatus::optimal ||

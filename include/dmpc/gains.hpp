@@ -61,23 +61,28 @@ CondensedCost<Scalar, N> condensed_cost(const Prediction<Scalar, N>& pr, const M
 namespace detail {
 /// C = Z'Q_p (the −F_r of eq. (35)) into preallocated C (Nu m x Np q) for the output weight per
 /// step (Q is q x q: Q_p = I_Np ⊗ Q, taken block by block: Np q² Nu m products instead of
-/// (Np q)² Nu m) or stacked (Np q square). Coefficient-based products: no allocation.
+/// (Np q)² Nu m) or stacked (Np q square). Column by column through detail::gemv_t (the kernels
+/// the solvers instantiate anyway: no new product instantiations in a user's translation unit),
+/// no allocation.
 template <typename Scalar>
-void weighted_transpose_into(const Eigen::Ref<const MatrixX<Scalar>>& Z,
-                             const Eigen::Ref<const MatrixX<Scalar>>& Q, Index q,
-                             Eigen::Ref<MatrixX<Scalar>> C) {
-  if (Q.rows() != q) {
-    C.noalias() = Z.transpose().lazyProduct(Q);
+void weighted_transpose_into(const MatrixX<Scalar>& Z, const MatrixX<Scalar>& Q, Index q,
+                             MatrixX<Scalar>& C) {
+  const Index rows = Z.rows(), nU = Z.cols();
+  if (Q.rows() != q || q == 0) {  // C(:, c) = Z' Q(:, c)
+    for (Index c = 0; c < Q.cols(); ++c)
+      gemv_t<Scalar>(rows, nU, Z.data(), Z.rows(), Q.data() + c * Q.rows(), C.data() + c * C.rows(),
+                     Scalar(1), false);
     return;
   }
-  for (Index j = 0; j < Z.rows() / q; ++j)
-    C.middleCols(j * q, q).noalias() = Z.middleRows(j * q, q).transpose().lazyProduct(Q);
+  for (Index j = 0; j < rows / q; ++j)  // C(:, jq + c) = Z_j' Q(:, c)
+    for (Index c = 0; c < q; ++c)
+      gemv_t<Scalar>(q, nU, Z.data() + j * q, Z.rows(), Q.data() + c * Q.rows(),
+                     C.data() + (j * q + c) * C.rows(), Scalar(1), false);
 }
 /// H = R_u (eq. (10)'s input weight) into preallocated H (Nu m square) for R per step (m x m:
 /// R_u = I_Nu ⊗ R) or stacked. No allocation.
 template <typename Scalar>
-void stacked_weight_into(const Eigen::Ref<const MatrixX<Scalar>>& R, Index m,
-                         Eigen::Ref<MatrixX<Scalar>> H) {
+void stacked_weight_into(const MatrixX<Scalar>& R, Index m, MatrixX<Scalar>& H) {
   if (R.rows() == H.rows()) {
     H = R;
     return;
@@ -99,23 +104,30 @@ CondensedCost<Scalar, N> condensed_cost(const Prediction<Scalar, N>& pr, const M
   CondensedCost<Scalar, N> c;
   const Index q = pr.q, nU = pr.Z.cols(), rows = pr.Z.rows();
   MatrixX<Scalar> ZtQ(nU, rows);  // Z'Q_p
-  if (Q.rows() == q)
+  if (Q.rows() == q && q > 0)
     detail::weighted_transpose_into<Scalar>(pr.Z, Q, q, ZtQ);
   else
     ZtQ = detail::multiply<Scalar>(pr.Z.transpose(), Q);
   c.F_r = -ZtQ;
   c.H.resize(nU, nU);
   detail::stacked_weight_into<Scalar>(R, m, c.H);
-  if (Q.rows() == q) {
+  if (Q.rows() == q && q > 0) {
     // H += Σ_j (Z_j'Q) Z_j over the leading columns of row block j that hold a nonzero (found
-    // from the data, not assumed: the rest of Z_j, and so of the rows of Z_j'Q, is zero).
+    // from the data, not assumed: the rest of Z_j, and so of the rows of Z_j'Q, is zero),
+    // column by column through detail::gemv.
+    const Index ldz = pr.Z.rows();
     for (Index j = 0; j < rows / q; ++j) {
       Index reach = nU;
-      while (reach > 0 && pr.Z.block(j * q, reach - 1, q, 1).cwiseAbs().maxCoeff() == Scalar(0))
+      while (reach > 0) {
+        const Scalar* col = pr.Z.data() + (reach - 1) * ldz + j * q;
+        bool zero = true;
+        for (Index i = 0; i < q; ++i) zero = zero && col[i] == Scalar(0);
+        if (!zero) break;
         --reach;
-      if (reach == 0) continue;
-      c.H.topLeftCorner(reach, reach).noalias() +=
-          ZtQ.block(0, j * q, reach, q).lazyProduct(pr.Z.block(j * q, 0, q, reach));
+      }
+      for (Index k = 0; k < reach; ++k)
+        detail::gemv<Scalar>(reach, q, ZtQ.data() + j * q * nU, nU, pr.Z.data() + k * ldz + j * q,
+                             c.H.data() + k * nU, Scalar(1), true);
     }
   } else {
     c.H += detail::multiply<Scalar>(ZtQ, pr.Z);

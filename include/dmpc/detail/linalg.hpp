@@ -17,6 +17,7 @@
 #include <cmath>
 #include <complex>
 #include <limits>
+#include <type_traits>
 
 #include "dmpc/types.hpp"
 
@@ -35,6 +36,17 @@ MatrixX<typename Derived::Scalar> dynamic_copy(const Eigen::MatrixBase<Derived>&
   for (Index j = 0; j < M.cols(); ++j)
     for (Index i = 0; i < M.rows(); ++i) R(i, j) = M(i, j);
   return R;
+}
+
+/// The argument itself if it is a run-time sized matrix (no copy: a large constraint matrix is
+/// bound, not duplicated), else dynamic_copy(M): lets a template constructor forward to one
+/// `const MatrixX&` core whatever its argument's type.
+template <typename Derived>
+decltype(auto) dynamic_view(const Eigen::MatrixBase<Derived>& M) {
+  if constexpr (std::is_same_v<Derived, MatrixX<typename Derived::Scalar>>)
+    return static_cast<const Derived&>(M.derived());
+  else
+    return dynamic_copy(M);
 }
 
 /// max_i sum_j |M_ij| (the infinity norm of M; 0 for an empty matrix).

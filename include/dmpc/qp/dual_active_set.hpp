@@ -127,14 +127,15 @@ class DualActiveSetSolver {
   template <typename DH, typename DA, typename DE>
   DualActiveSetSolver(const Eigen::MatrixBase<DH>& H, const Eigen::MatrixBase<DA>& A,
                       const Eigen::MatrixBase<DE>& A_eq, const Settings& settings = Settings()) {
-    init(H, A, A_eq, settings);  // one instantiation of init (a MatrixX binds without a copy)
+    // One instantiation of init; a MatrixX argument is bound, not copied.
+    init(detail::dynamic_view(H), detail::dynamic_view(A), detail::dynamic_view(A_eq), settings);
   }
 
   /// Builds the solver for a QP without equality constraints (see the main constructor).
   template <typename DH, typename DA>
   DualActiveSetSolver(const Eigen::MatrixBase<DH>& H, const Eigen::MatrixBase<DA>& A,
                       const Settings& settings = Settings()) {
-    init(H, A, Matrix(0, H.cols()), settings);
+    init(detail::dynamic_view(H), detail::dynamic_view(A), Matrix(0, H.cols()), settings);
   }
 
   /// \brief Solves the QP for new data f (n), b (m; entries may be +inf: row ignored) and
@@ -451,8 +452,7 @@ class DualActiveSetSolver {
   }
 
  private:
-  void init(const Eigen::Ref<const Matrix>& H, const Eigen::Ref<const Matrix>& A,
-            const Eigen::Ref<const Matrix>& A_eq, const Settings& settings) {
+  void init(const Matrix& H, const Matrix& A, const Matrix& A_eq, const Settings& settings) {
     const std::string who = "DualActiveSetSolver: ";
     detail::require(H.rows() >= 1, who + "H: must have at least one row");
     detail::check_symmetric(H, who + "H");
@@ -757,7 +757,7 @@ class DualActiveSetSolver {
   // Stores the rows of A compactly: a row with one nonzero is a bound coef * e_j; other rows
   // are kept once per direction up to sign (MPC stacks [-G; G], eqs. (21), (23)), so A U costs
   // one product with the distinct directions.
-  void compress_rows(const Eigen::Ref<const Matrix>& A) {
+  void compress_rows(const Matrix& A) {
     inv_norm_.resize(m_);
     nrm_.resize(m_);
     coef_.resize(m_);

@@ -144,16 +144,16 @@ struct StackedConstraints {
   }
   /// rhs() on raw contiguous storage: x (n), u_prev (m), b (rows). Controller::step's form.
   void rhs_into(const Scalar* x, const Scalar* u_prev, Scalar* b) const {
-    const Index rows = b0.size();
-    for (Index i = 0; i < rows; ++i) b[i] = b0(i);
-    detail::gemv(rows, B_x.cols(), B_x.data(), B_x.rows(), x, b, Scalar(1), true);
-    detail::gemv(rows, B_u.cols(), B_u.data(), B_u.rows(), u_prev, b, Scalar(1), true);
+    const Index nb = b0.size();
+    for (Index i = 0; i < nb; ++i) b[i] = b0(i);
+    detail::gemv(nb, B_x.cols(), B_x.data(), B_x.rows(), x, b, Scalar(1), true);
+    detail::gemv(nb, B_u.cols(), B_u.data(), B_u.rows(), u_prev, b, Scalar(1), true);
   }
   /// eq_rhs() on raw contiguous storage: x (n), b_eq (equality rows).
   void eq_rhs_into(const Scalar* x, Scalar* b_eq) const {
-    const Index rows = b_eq0.size();
-    for (Index i = 0; i < rows; ++i) b_eq[i] = b_eq0(i);
-    detail::gemv(rows, B_eq_x.cols(), B_eq_x.data(), B_eq_x.rows(), x, b_eq, Scalar(1), true);
+    const Index ne = b_eq0.size();
+    for (Index i = 0; i < ne; ++i) b_eq[i] = b_eq0(i);
+    detail::gemv(ne, B_eq_x.cols(), B_eq_x.data(), B_eq_x.rows(), x, b_eq, Scalar(1), true);
   }
 };
 

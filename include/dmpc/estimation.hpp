@@ -31,6 +31,7 @@
 
 #include "dmpc/detail/check.hpp"
 #include "dmpc/detail/linalg.hpp"
+#include "dmpc/model.hpp"
 #include "dmpc/observer.hpp"
 #include "dmpc/riccati.hpp"
 #include "dmpc/types.hpp"
@@ -241,14 +242,7 @@ class ModelEstimatorCore : public EstimatorCore<Scalar> {
   bool assign_model(const Eigen::Ref<const MatrixX<Scalar>>& Phi,
                     const Eigen::Ref<const MatrixX<Scalar>>& Gamma,
                     const Eigen::Ref<const MatrixX<Scalar>>& C) {
-    if (Phi.rows() != Phi_.rows() || Phi.cols() != Phi_.cols() || Gamma.rows() != Gamma_.rows() ||
-        Gamma.cols() != Gamma_.cols() || C.rows() != C_.rows() || C.cols() != C_.cols())
-      return false;
-    if (!Phi.allFinite() || !Gamma.allFinite() || !C.allFinite()) return false;
-    Phi_ = Phi;
-    Gamma_ = Gamma;
-    C_ = C;
-    return true;
+    return detail::assign_model_matrices(Phi_, Gamma_, C_, Phi, Gamma, C);
   }
   /// e ← y − y_op − C x̂.
   void innovate(const Eigen::Ref<const VectorX<Scalar>>& y) {

@@ -11,6 +11,25 @@
 
 namespace dmpc {
 
+namespace detail {
+/// Replaces the model matrices (Phi, Gamma, C) by new ones of the same sizes; false, nothing
+/// changed, on a wrong size or a non-finite entry. Never allocates (DiscreteModel::assign, the
+/// estimators' update_model).
+template <typename TPhi, typename TGamma, typename TC, typename DPhi, typename DGamma, typename DC>
+bool assign_model_matrices(TPhi& Phi, TGamma& Gamma, TC& C, const Eigen::MatrixBase<DPhi>& nPhi,
+                           const Eigen::MatrixBase<DGamma>& nGamma,
+                           const Eigen::MatrixBase<DC>& nC) {
+  if (nPhi.rows() != Phi.rows() || nPhi.cols() != Phi.cols() || nGamma.rows() != Gamma.rows() ||
+      nGamma.cols() != Gamma.cols() || nC.rows() != C.rows() || nC.cols() != C.cols())
+    return false;
+  if (!nPhi.allFinite() || !nGamma.allFinite() || !nC.allFinite()) return false;
+  Phi = nPhi;
+  Gamma = nGamma;
+  C = nC;
+  return true;
+}
+}  // namespace detail
+
 /// \brief Discrete linear time-invariant model, eqs. (1)–(2).
 ///
 /// \tparam Scalar float or double
@@ -75,14 +94,7 @@ class DiscreteModel {
   template <typename DPhi, typename DGamma, typename DC>
   bool assign(const Eigen::MatrixBase<DPhi>& Phi, const Eigen::MatrixBase<DGamma>& Gamma,
               const Eigen::MatrixBase<DC>& C) {
-    if (Phi.rows() != Phi_.rows() || Phi.cols() != Phi_.cols() || Gamma.rows() != Gamma_.rows() ||
-        Gamma.cols() != Gamma_.cols() || C.rows() != C_.rows() || C.cols() != C_.cols())
-      return false;
-    if (!Phi.allFinite() || !Gamma.allFinite() || !C.allFinite()) return false;
-    Phi_ = Phi;
-    Gamma_ = Gamma;
-    C_ = C;
-    return true;
+    return detail::assign_model_matrices(Phi_, Gamma_, C_, Phi, Gamma, C);
   }
 
   /// One step of eq. (1): x[k+1] = Φ x[k] + Γ u[k].

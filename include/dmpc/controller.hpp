@@ -337,23 +337,10 @@ class Controller {
     if (!solver_.update_hessian(ws_H_)) return false;
     // Accepted: the weights (kept per step, or stacked if they were given so), H,
     // F_r = −Z'Q_p, F_x = Z'Q_p W = −F_r W and the target form of F_r.
-    if (Q_.rows() == p) {
-      Q_ = ws_Q_;
-    } else {
-      Q_.setZero();
-      for (Index j = 0; j < Np; ++j) Q_.block(j * p, j * p, p, p) = ws_Q_;
-    }
-    if (R_.rows() == m) {
-      R_ = ws_R_;
-    } else {
-      R_.setZero();
-      for (Index j = 0; j < Nu; ++j) R_.block(j * m, j * m, m, m) = ws_R_;
-    }
+    detail::stacked_weight_into<Scalar>(ws_Q_, p, Q_);
+    detail::stacked_weight_into<Scalar>(ws_R_, m, R_);
     cost_.H = Huu;
-    for (Index j = 0; j < Np; ++j) {
-      const auto Zj = pred_.Z.middleRows(j * p, p);
-      cost_.F_r.middleCols(j * p, p).noalias() = Zj.transpose().lazyProduct(ws_Q_);
-    }
+    detail::weighted_transpose_into<Scalar>(pred_.Z, ws_Q_, p, cost_.F_r);
     cost_.F_r = -cost_.F_r;
     cost_.F_x.noalias() = cost_.F_r.lazyProduct(pred_.W);
     cost_.F_x = -cost_.F_x;

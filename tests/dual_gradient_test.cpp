@@ -398,6 +398,9 @@ TEST(DualGradient, ConstructorNamesTheFaultyArgument) {
   auto msg = [](auto f) { return thrown_message(f); };
   EXPECT_NE(msg([&] { Gpad(Hs, A, E); }).find("DualGradientSolver: H: not symmetric"),
             std::string::npos);
+  // The formula names the matrix, not the prefix (it read "max |DualGradientSolver: H - ...").
+  EXPECT_NE(msg([&] { Gpad(Hs, A, E); }).find("(max |H - H'| = 1"), std::string::npos)
+      << msg([&] { Gpad(Hs, A, E); });
   EXPECT_NE(msg([&] { Gpad(Hn, A, E); }).find("H: not positive definite"), std::string::npos);
   EXPECT_NE(msg([&] { Gpad(H, random_matrix(2, 4), E); }).find("A: wrong size"), std::string::npos);
   EXPECT_NE(msg([&] { Gpad(H, A, random_matrix(1, 2)); }).find("A_eq: wrong size"),

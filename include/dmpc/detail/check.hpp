@@ -93,8 +93,12 @@ void check_symmetric(const Eigen::MatrixBase<Derived>& M, const std::string& nam
   check_finite(M, name);
   const Scalar scale = std::max(Scalar(1), M.cwiseAbs().maxCoeff());
   const Scalar asym = (M - M.transpose()).cwiseAbs().maxCoeff();
-  if (!(asym <= symmetry_tolerance<Scalar>() * scale))
-    require(false, cat(name, ": not symmetric (max |", name, " - ", name, "'| = ", asym, ")"));
+  if (!(asym <= symmetry_tolerance<Scalar>() * scale)) {
+    // name may carry a prefix ("DualActiveSetSolver: H"): the formula names the matrix only.
+    const std::size_t colon = name.rfind(": ");
+    const std::string sym = colon == std::string::npos ? name : name.substr(colon + 2);
+    require(false, cat(name, ": not symmetric (max |", sym, " - ", sym, "'| = ", asym, ")"));
+  }
 }
 
 }  // namespace detail

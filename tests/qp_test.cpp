@@ -1562,6 +1562,34 @@ TEST(ReliabilityFiles, HugeStateQpIsNotOptimalWithAViolatedRow) {
   }
 }
 
+TEST(ReliabilityFiles, DependentRowsWithCancellingCoefficientsAreInfeasible) {
+  // Fuzz finding (CI, seed 1; tests/fuzz/corpus/finding_nearly_dependent_row_step): the QP of a
+  // Δu controller whose two inputs act identically (A has rank 10 of 20), cond(H) = 6e6. Eleven
+  // output rows are exactly dependent, a_p = sum_k c_k a_k with |c| up to 8e3, and the data are
+  // infeasible by 5e-7 (a y >= 0 with A'y = 0, b'y < 0). J'a_p then showed |d2| / |d| = 8e-10,
+  // the factor's rounding times |c|: above the dependency test relative to |d| alone, so the
+  // row was "added" with a step of 4e16 (U -> 5e7) and the solve ended `inaccurate`. The test
+  // is now relative to sum_k |c_k| |J'a_k| too (DualActiveSetSettings::dependency_tolerance).
+  const FileQp fq = load_qp("nearly_dependent_rows_infeasible.txt");
+  ASSERT_TRUE(fq.ok);
+  const Qp& q = fq.qp;
+  // Independently of the solver: the rows span 10 dimensions only (singular values of A).
+  Eigen::JacobiSVD<Mat> svd(q.A);
+  EXPECT_LT(svd.singularValues()(10), 1e-12 * svd.singularValues()(0));
+  for (int pass = 0; pass < 2; ++pass) {
+    Solver s(q.H, q.A, q.Aeq);
+    if (pass == 1) s.solve(q.f * 0.5, q.b, q.beq);  // a warm start from elsewhere
+    ASSERT_EQ(s.solve(q.f, q.b, q.beq), QpStatus::infeasible) << "pass " << pass;
+    const auto fr = dmpc::farkas_residuals(q.A, q.b, q.Aeq, q.beq, s.infeasibility_certificate(),
+                                           s.eq_infeasibility_certificate());
+    EXPECT_TRUE(fr.certifies(1e-9)) << "pass " << pass;
+    // Infeasible by far more than the tolerance: with A'y = 0, every U violates some row by
+    // at least -b'y / sum_i y_i (harness's phase 1 finds no point better than 4e-7).
+    const Vec y = s.infeasibility_certificate();
+    EXPECT_GT(-q.b.dot(y) / y.sum(), 1e-9);
+  }
+}
+
 TEST(ReliabilityFiles, ScaledCopiesOfTwoDirectionsAreFeasible) {
   // The minimal reproducer: x0 meets every row exactly; was `infeasible`.
   Mat H = Mat::Identity(2, 2);

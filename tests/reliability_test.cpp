@@ -1224,3 +1224,36 @@ TEST(FuzzRegression, CyclingOnLargeLinearTermGetsAClearStatus) {
   EXPECT_TRUE(o.failure.empty()) << o.failure;
   EXPECT_TRUE(o.built);
 }
+
+// tests/fuzz/corpus/finding_nearly_dependent_row_step (fuzzer, invariant 8; CI seed 1): a Δu
+// controller whose two inputs act identically (n = 20, 48 rows of rank 10, cond(H) = 6e6); its
+// first QP is infeasible by 5e-7 through eleven exactly dependent output rows with cancelling
+// coefficients up to 8e3. The exact solver took the last of them as independent (rounding made
+// |d2| / |d| = 8e-10) and answered `inaccurate` after a step of 4e16. Expected: `infeasible`
+// (checked against the harness's independent phase 1) and the fallback; the QP itself is
+// ReliabilityFiles.DependentRowsWithCancellingCoefficientsAreInfeasible (qp_test).
+TEST(FuzzRegression, DependentOutputRowsAreInfeasible) {
+  const dmpc_fuzz::Outcome o = replay(
+      {64,  0,   2,   1,   1,   10,  9,   71,  0,   87,  87,  87,  87,  87,  87,  87,  87,  87,
+       87,  87,  87,  87,  87,  87,  87,  87,  87,  87,  222, 0,   2,   1,   1,   10,  9,   71,
+       222, 99,  108, 14,  128, 108, 149, 123, 166, 132, 214, 67,  31,  181, 234, 215, 66,  77,
+       9,   225, 93,  2,   76,  88,  72,  242, 61,  29,  166, 247, 54,  29,  127, 97,  141, 21,
+       50,  231, 14,  32,  226, 166, 102, 141, 231, 244, 126, 132, 103, 229, 70,  213, 62,  200,
+       226, 161, 37,  123, 54,  219, 37,  108, 155, 62,  79,  187, 73,  129, 78,  239, 112, 48,
+       203, 249, 83,  114, 82,  220, 206, 173, 215, 0,   30,  0,   47,  100, 163, 0,   182, 0,
+       0,   0,   0,   151, 32,  56,  117, 53,  43,  135, 139, 20,  92,  138, 66,  216, 132, 207,
+       76,  253, 167, 45,  142, 29,  93,  217, 37,  137, 8,   45,  133, 42,  113, 34,  135, 62,
+       232, 5,   173, 213, 137, 66,  22,  122, 56,  82,  134, 25,  92,  103, 159, 156, 105, 148,
+       228, 91,  130, 177, 9,   128, 18,  7,   9,   97,  243, 125, 228, 56,  221, 253, 201, 157,
+       110, 117, 175, 101, 71,  207, 177, 27,  66,  7,   36,  130, 220, 83,  28,  43,  195, 144,
+       124, 150, 23,  235, 94,  80,  137, 228, 99,  108, 14,  128, 108, 149, 123, 166, 132, 214,
+       67,  31,  181, 234, 215, 66,  77,  9,   225, 93,  2,   76,  88,  255, 255, 255, 255, 72,
+       242, 61,  29,  166, 247, 54,  29,  127, 97,  141, 21,  50,  231, 14,  32,  226, 166, 102,
+       141, 231, 244, 126, 132, 103, 229, 70,  213, 62,  200, 226, 161, 37,  123, 54,  219, 37,
+       108, 155, 62,  79,  187, 73,  87,  87,  87,  87,  87,  87,  87,  87,  87,  87,  87,  87,
+       87,  87,  87,  87,  64,  0,   2,   1,   1,   10,  9,   71,  222, 99,  108, 14,  128, 108,
+       149, 123, 166, 132, 129});
+  EXPECT_TRUE(o.failure.empty()) << o.failure;
+  EXPECT_TRUE(o.built);
+  EXPECT_GE(o.infeasible, 1);
+}

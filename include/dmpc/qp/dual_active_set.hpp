@@ -62,7 +62,10 @@ struct DualActiveSetSettings {
   /// relative margin an infeasibility certificate must have (see infeasibility_certificate()).
   Scalar kkt_tolerance = detail::default_kkt_tolerance<Scalar>();
   /// A constraint normal a is treated as linearly dependent on the active normals when the part
-  /// of L^{-1}a orthogonal to them is below dependency_tolerance * |L^{-1}a| (relative).
+  /// of d = L^{-1}a orthogonal to them is below dependency_tolerance times the larger of |d| and
+  /// sum_k |c_k| |L^{-1}a_k| (c: the coefficients of d's projection on the active normals a_k;
+  /// a combination with large, cancelling coefficients carries the factor's rounding times
+  /// them).
   Scalar dependency_tolerance = Scalar(1e4) * Eigen::NumTraits<Scalar>::epsilon();
   /// Start each solve from the previous solve's active set (recomputing U and the multipliers
   /// for the new f, b, b_eq, and dropping rows whose multiplier turns negative).
@@ -249,13 +252,10 @@ class DualActiveSetSolver {
       while (true) {
         if (iterations_ >= settings_.max_iterations) return finish(QpStatus::max_iterations);
         const Eigen::Index nq = n_ - q_;
-        const Scalar d2 = detail::dot(d_.data() + q_, d_.data() + q_, nq);
-        const Scalar dn = d2 + detail::dot(d_.data(), d_.data(), q_);
         const Scalar dep = settings_.dependency_tolerance;
-        const bool dependent = !(d2 > dep * dep * dn) || dn == Scalar(0);
-        // r = R^{-1} d1: rate at which the active multipliers decrease.
-        r_.head(q_) = d_.head(q_);
-        solve_R(r_);
+        // r = R^{-1} d1: rate at which the active multipliers decrease (set by is_dependent).
+        Scalar d2 = 0;
+        const bool dependent = is_dependent(&d2);
         // Entries of r at rounding level cannot block: they arise when a_p is a combination of
         // active rows and would give absurd steps. The test is on r_k |a_k| (the rate of the
         // force mu_k a_k), so that rows of very different norms are compared fairly.
@@ -438,12 +438,12 @@ class DualActiveSetSolver {
   /// Bytes of heap memory held by the solver: its matrices (H, the factors J and R, the
   /// compressed rows), vectors and workspaces, computed from their sizes.
   std::size_t memory_bytes() const {
-    const Eigen::Index scalars = H_.size() + Aeq_.size() + Dt_.size() + D_.size() + J_.size() +
-                                 Jeq_.size() + R_.size() + inv_norm_.size() + coef_.size() +
-                                 v_.size() + d_.size() + z_.size() + r_.size() + w_.size() +
-                                 u_.size() + U_.size() + f_.size() + mu_.size() + lambda_.size() +
-                                 b_.size() + bw_.size() + s_.size() + nrm_.size() + eq_nrm_.size() +
-                                 g_.size() + y_.size() + yeq_.size() + eq_coef_.size();
+    const Eigen::Index scalars =
+        H_.size() + Aeq_.size() + Dt_.size() + D_.size() + J_.size() + Jeq_.size() + R_.size() +
+        inv_norm_.size() + coef_.size() + v_.size() + d_.size() + z_.size() + r_.size() +
+        rcn_.size() + w_.size() + u_.size() + U_.size() + f_.size() + mu_.size() + lambda_.size() +
+        b_.size() + bw_.size() + s_.size() + nrm_.size() + eq_nrm_.size() + g_.size() + y_.size() +
+        yeq_.size() + eq_coef_.size();
     const Eigen::Index ints = idx_.size() + cand_.size() + len_.size() + start_.size() +
                               eq_dep_.size() + active_.size() + saved_.size() + rep_.size();
     return static_cast<std::size_t>(scalars) * sizeof(Scalar) +
@@ -492,6 +492,7 @@ class DualActiveSetSolver {
     d_.setZero(n_);
     z_.setZero(n_);
     r_.setZero(n_);
+    rcn_.setZero(n_);
     w_.setZero(n_);
     u_.setZero(n_);
     U_.setZero(n_);
@@ -560,11 +561,9 @@ class DualActiveSetSolver {
     for (Eigen::Index i = 0; i < me_; ++i) {
       w_ = A_eq.row(i).transpose();
       detail::gemv_t(n_, n_, J_.data(), n_, w_.data(), d_.data(), Scalar(1), false);
-      if (q_ == n_ || is_dependent()) {
+      if (is_dependent() || q_ == n_) {  // is_dependent() sets r_ = R^{-1} d1
         eq_dependent_ = true;
         eq_dep_(i) = 1;
-        r_.head(q_) = d_.head(q_);
-        solve_R(r_);
         eq_coef_.col(i).setZero();
         for (Eigen::Index k = 0; k < q_; ++k) eq_coef_(active_(k), i) = r_(k);
       } else {
@@ -655,13 +654,26 @@ class DualActiveSetSolver {
     return true;
   }
 
-  // True when d = J'a has a negligible component outside the span of the active normals.
-  bool is_dependent() const {
+  // True when d = J'a has a negligible component d2 (entries q_..n-1) outside the span of the
+  // active normals; sets r_ = R^{-1} d1, the coefficients c of d's projection on the active
+  // normals (a = sum_k c_k a_k + J2 d2), and *d2_out = |d2|^2. Negligible: |d2| <=
+  // dependency_tolerance * max(|d|, sum_k |c_k| |R(:,k)|), where |R(:,k)| = |J'a_k| (kept in
+  // rcn_). The second term matters for rows that are combinations with large, cancelling
+  // coefficients (the output rows of a long horizon, duplicated inputs): J2'a_k is zero only to
+  // the factor's rounding, relative to |R(:,k)|, and enters d2 multiplied by c_k — a truly
+  // dependent row then shows |d2| / |d| far above the rounding of one product (seen: 8e-10,
+  // with |c| up to 8e3), and its "full step" sp / |d2|^2 throws U out by orders of magnitude.
+  bool is_dependent(Scalar* d2_out = nullptr) {
     const Eigen::Index nq = n_ - q_;
     const Scalar d2 = detail::dot(d_.data() + q_, d_.data() + q_, nq);
     const Scalar dn = d2 + detail::dot(d_.data(), d_.data(), q_);
+    r_.head(q_) = d_.head(q_);
+    solve_R(r_);
+    Scalar cm = 0;
+    for (Eigen::Index k = 0; k < q_; ++k) cm += std::abs(r_(k)) * rcn_(k);
+    if (d2_out) *d2_out = d2;
     const Scalar dep = settings_.dependency_tolerance;
-    return dn == Scalar(0) || !(d2 > dep * dep * dn);
+    return dn == Scalar(0) || !(d2 > dep * dep * std::max(dn, cm * cm));
   }
 
   // Rotates columns i, k of J (J <- J G); c, s from make_givens.
@@ -693,6 +705,7 @@ class DualActiveSetSolver {
   // J2 v costs O(n). Does not change q_; overwrites z_.
   void add_factor(bool have_z) {
     const Eigen::Index nq = n_ - q_;
+    rcn_(q_) = std::sqrt(detail::dot(d_.data(), d_.data(), n_));  // |R(:, q_)| = |d|
     if (nq > 1) {
       Scalar* v = d_.data() + q_;
       const Scalar norm = std::sqrt(detail::dot(v, v, nq));
@@ -729,6 +742,7 @@ class DualActiveSetSolver {
       R_.col(j).head(j + 2) = R_.col(j + 1).head(j + 2);
       active_(j) = active_(j + 1);
       u_(j) = u_(j + 1);
+      rcn_(j) = rcn_(j + 1);  // the rotations below keep the norms of R's columns
     }
     R_.col(q_ - 1).head(q_).setZero();
     for (Eigen::Index j = k; j + 1 < q_; ++j) {
@@ -1235,6 +1249,7 @@ class DualActiveSetSolver {
   Matrix eq_coef_;       // column i: coefficients of dependent row i (see add_equalities)
   Matrix H_, Aeq_, Dt_, D_, J_, Jeq_, R_;  // Dt_ columns = D_ rows = distinct directions
   Vector inv_norm_, coef_, v_, d_, z_, r_, w_, u_, U_, f_, mu_, lambda_;
+  Vector rcn_;                     // rcn_(k) = |R(:,k)| = |J'a| of active position k
   Vector b_, bw_, s_;              // b, b with active rows at +inf, A U - bw
   Vector nrm_, eq_nrm_;            // |a_i|, |a_eq,i| (Euclidean norms)
   Scalar floor_ = 0;               // 16 eps |b|inf + ptol rhs_scale_: the data's rounding level

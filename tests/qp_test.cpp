@@ -1590,6 +1590,54 @@ TEST(ReliabilityFiles, DependentRowsWithCancellingCoefficientsAreInfeasible) {
   }
 }
 
+// Fuzz findings (seeds 7 and 3): the rounding level of U that every row's tolerance allows,
+// 16 eps |f|inf / max H_ii per unit of |a_i| (the terms U is formed from), is global. With |f|
+// 1e29..1e45 it reached 2e7 and let rows that a working-set solve meets exactly stand off by up
+// to 1e6. A row is now held to the rounding of the entries of U it reads, at the current working
+// set, whenever the global term is what it passes by (uf = 16 eps (|J1||J1'HU| + |J2||J2|'|f|)).
+TEST(ReliabilityFiles, DecoupledSlackBesideAHugeInputKeepsItsBound) {
+  // A Controller's QP (fuzz seed 7): input U0, its increment-like U1 with f1 = 3.5e29 (the state
+  // is huge), a soft slack U2 >= 0 with l1 = 0.01, l2 = 1e-4. Exact optimum: 0 <= U0 + U1 <=
+  // 4.17 and U0 <= 4.17 pin U0 = 4.1666..., U1 = -U0; the slack's own optimum (-100) is cut at
+  // 0. Was `optimal` with U2 = -100, then (slack fixed) U1 = -2^20 with U0 + U1 >= 0 off by 1e6.
+  Mat H = Mat::Zero(3, 3);
+  H.diagonal() << 9876544.92894875, 59259260.9783315, 0.0001;
+  Vec f(3);
+  f << 22496118.5185185, 3.51922236299112e+29, 0.01;
+  Mat A = Mat::Zero(19, 3);
+  Vec b = Vec::Zero(19);
+  for (int i = 0; i < 14; ++i) A(i, 2) = -1;  // the slack's rows, one per soft row
+  A(14, 0) = -1, A(15, 0) = 1, b(15) = 4.16666666666667;
+  A(16, 0) = A(16, 1) = -1, A(17, 0) = A(17, 1) = 1, b(17) = 4.16666666666667;
+  A(18, 2) = -1;
+  Solver s(H, A);
+  for (int pass = 0; pass < 2; ++pass) {  // cold, then warm
+    SCOPED_TRACE("pass " + std::to_string(pass));
+    ASSERT_EQ(s.solve(f, b), QpStatus::optimal);
+    const Vec& U = s.solution();
+    EXPECT_NEAR(U(0), 4.16666666666667, 1e-12);
+    EXPECT_NEAR(U(1), -4.16666666666667, 1e-12);
+    EXPECT_NEAR(U(2), 0.0, 1e-12);
+    EXPECT_LE((A * U - b).maxCoeff(), 1e-12);
+  }
+}
+
+TEST(ReliabilityFiles, OppositeBoundsPinAVariableExactly) {
+  // n = 1 (fuzz seed 3): -U <= 3.076..., U <= -3.076... pin U = -3.076...; the unconstrained
+  // optimum -f/H = -4.6e9. The step to the first bound leaves U off by 4e-7 (its rounding at
+  // 4.6e9), which the global term (1.6e-5) accepted at the second; was `optimal` 4e-7 outside.
+  const Mat H = Mat::Constant(1, 1, 2.90327931265872e+35);
+  const Vec f = Vec::Constant(1, 1.34623603634261e+45);
+  const Mat A = (Mat(2, 1) << -1, 1).finished();
+  const Vec b = (Vec(2) << 3.07638888888889, -3.07638888888889).finished();
+  Solver s(H, A);
+  for (int pass = 0; pass < 2; ++pass) {
+    SCOPED_TRACE("pass " + std::to_string(pass));
+    ASSERT_EQ(s.solve(f, b), QpStatus::optimal);
+    EXPECT_NEAR(s.solution()(0), -3.07638888888889, 1e-14);
+  }
+}
+
 TEST(ReliabilityFiles, ScaledCopiesOfTwoDirectionsAreFeasible) {
   // The minimal reproducer: x0 meets every row exactly; was `infeasible`.
   Mat H = Mat::Identity(2, 2);

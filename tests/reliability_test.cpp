@@ -1257,3 +1257,30 @@ TEST(FuzzRegression, DependentOutputRowsAreInfeasible) {
   EXPECT_TRUE(o.built);
   EXPECT_GE(o.infeasible, 1);
 }
+
+// tests/fuzz/corpus/finding_decoupled_slack_huge_input (fuzz seed 7, invariant 4) and
+// finding_opposite_bounds_huge_f (seed 3): states so large that |f| = 3.5e29 and 1.3e45 while
+// the limits are ~4: `optimal` with a soft slack at -100 (its bound U >= 0) and with an input 4e-7
+// outside its bounds, accepted by the global rounding term of the rows' tolerance. The QPs are
+// ReliabilityFiles.DecoupledSlackBesideAHugeInputKeepsItsBound / OppositeBoundsPinAVariableExactly
+// (qp_test).
+TEST(FuzzRegression, HugeLinearTermDoesNotLoosenTheRows) {
+  for (const std::vector<std::uint8_t>& bytes :
+       {std::vector<std::uint8_t>{
+            16,  0,   2,   0,   0,   246, 246, 7,   3,   214, 255, 255, 255, 0,   0,   255,
+            255, 0,   0,   128, 0,   0,   4,   2,   150, 180, 170, 140, 46,  0,   0,   0,
+            0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   200, 200, 200, 0,
+            0,   1,   240, 0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,
+            0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,
+            200, 200, 0,   0,   1,   0,   0,   43,  195, 144, 124, 150, 23,  235, 94,  80,
+            137, 128, 1,   0,   1,   61,  100, 120, 0,   3,   165, 109, 19,  44,  222, 214,
+            104, 104, 104, 122, 126, 36,  105, 114, 31,  203, 58,  104},
+        std::vector<std::uint8_t>{16,  0,   2,   0,   0,   246, 7,   3,   214, 1,   255,
+                                  255, 0,   0,   255, 255, 128, 18,  7,   9,   97,  243,
+                                  125, 228, 50,  221, 253, 201, 157, 110, 117, 175, 101,
+                                  71,  207, 177, 27,  66,  7,   36,  31,  203, 58,  104}}) {
+    const dmpc_fuzz::Outcome o = dmpc_fuzz::run_one(bytes.data(), bytes.size());
+    EXPECT_TRUE(o.failure.empty()) << o.failure;
+    EXPECT_TRUE(o.built);
+  }
+}

@@ -52,6 +52,10 @@ struct DualActiveSetSettings {
   /// DualActiveSetSolver::set_rhs_scale, 0 unless a caller sets it). An active row must meet it
   /// on both sides, |a_i'U - b_i| <= the same bound; equalities meet
   /// primal_tolerance * (|a_i| |U| + |b_eq,i|) + 16 eps |a_i| |f|inf / max H_ii on both sides.
+  /// The term |a_i| |f|inf / max H_ii is global; a row that passes only thanks to it must also
+  /// pass with sum_j |a_ij| uf_j in its place, uf_j = 16 eps (|J1| |J1'HU| + |J2| |J2|'|f|)_j
+  /// the size of the terms that form U_j at the final working set (J J' = H^{-1}; J1 spans the
+  /// active normals): so an entry of U decoupled from a huge one is held to its own scale.
   Scalar primal_tolerance = detail::default_primal_tolerance<Scalar>();
   /// Relative tolerance of the checks made before `optimal` is returned: stationarity
   /// |HU + f + A'mu + A_eq'lambda|inf <= kkt_tolerance * S (once refinement, refactoring and a
@@ -441,9 +445,9 @@ class DualActiveSetSolver {
     const Eigen::Index scalars =
         H_.size() + Aeq_.size() + Dt_.size() + D_.size() + J_.size() + Jeq_.size() + R_.size() +
         inv_norm_.size() + coef_.size() + v_.size() + d_.size() + z_.size() + r_.size() +
-        rcn_.size() + w_.size() + u_.size() + U_.size() + f_.size() + mu_.size() + lambda_.size() +
-        b_.size() + bw_.size() + s_.size() + nrm_.size() + eq_nrm_.size() + g_.size() + y_.size() +
-        yeq_.size() + eq_coef_.size();
+        rcn_.size() + uf_.size() + w_.size() + u_.size() + U_.size() + f_.size() + mu_.size() +
+        lambda_.size() + b_.size() + bw_.size() + s_.size() + nrm_.size() + eq_nrm_.size() +
+        g_.size() + y_.size() + yeq_.size() + eq_coef_.size();
     const Eigen::Index ints = idx_.size() + cand_.size() + len_.size() + start_.size() +
                               eq_dep_.size() + active_.size() + saved_.size() + rep_.size();
     return static_cast<std::size_t>(scalars) * sizeof(Scalar) +
@@ -493,6 +497,7 @@ class DualActiveSetSolver {
     z_.setZero(n_);
     r_.setZero(n_);
     rcn_.setZero(n_);
+    uf_.setZero(n_);
     w_.setZero(n_);
     u_.setZero(n_);
     U_.setZero(n_);
@@ -913,16 +918,33 @@ class DualActiveSetSolver {
     const Scalar* __restrict inv = inv_norm_.data();
     Scalar* __restrict viol = s_.data();
     int* __restrict cand = cand_.data();
-    const Scalar ptol = settings_.primal_tolerance, fl = floor_;
+    const Scalar ptol = settings_.primal_tolerance, fl = floor_, ffl = f_floor_;
     const int m = static_cast<int>(m_);
     const int keep = static_cast<int>(std::max<Eigen::Index>(1, m_ / 4)) + 1;  // cap + row p
     Scalar best = 0;
     int at = -1, count = 0;
+    bool have_uf = false;
     for (int i = 0; i < m; ++i) {
       const Scalar v = cf[i] * src[idx[i]] - bw[i];
       viol[i] = v;
       const Scalar thr = ptol * std::abs(bw[i]) + tu * nrm[i] + fl;
-      if (v > thr) {
+      bool violated = v > thr;
+      if (!violated && v > Scalar(0) && ffl > Scalar(0)) {
+        // Within thr only thanks to f_floor_ |a_i| (the rounding of U bounded by the largest
+        // terms any entry of U can be formed from)? Then the row's own bound decides: the terms
+        // that form the entries of U it reads, at this working set (u_rounding_into_uf()).
+        // Without it a variable decoupled from a huge one (|f_j| / H_jj = 1e2 beside 6e21: a
+        // soft slack next to a huge input, fuzz seed 7) could leave its bound by 1e2.
+        const Scalar base = thr - ffl * nrm[i];
+        if (v > base) {
+          if (!have_uf) {
+            u_rounding_into_uf();
+            have_uf = true;
+          }
+          violated = v > base + row_rounding(i);
+        }
+      }
+      if (violated) {
         const Scalar score = v * inv[i];
         if (score > best) {
           best = score;
@@ -938,6 +960,42 @@ class DualActiveSetSolver {
     for (int c = 0; c < count; ++c)
       if (cand[c] != at) cand[ncand++] = cand[c];
     return best;
+  }
+
+  // uf_ = 16 eps (|J1| |w| + |J2| (|J2|'|f|)) with w = J1'H U: the size of the terms that form
+  // each entry of U = J1 w - J2 J2'f (solve_working_set; J'HJ = I gives w = J1'HU), i.e. U's
+  // rounding level at this working set, entry by entry. O(n^2); uses d_, w_, g_ (free between
+  // iterations).
+  void u_rounding_into_uf() {
+    detail::gemv(n_, n_, H_.data(), n_, U_.data(), g_.data(), Scalar(1), false);  // g = H U
+    for (Eigen::Index k = 0; k < n_; ++k) {
+      const Scalar* col = J_.col(k).data();
+      Scalar c = 0;
+      if (k < q_) {
+        c = std::abs(detail::dot(col, g_.data(), n_));
+      } else {
+        for (Eigen::Index j = 0; j < n_; ++j) c += std::abs(col[j]) * std::abs(f_(j));
+      }
+      w_(k) = c;
+    }
+    uf_.setZero();
+    for (Eigen::Index k = 0; k < n_; ++k) {
+      const Scalar* col = J_.col(k).data();
+      const Scalar c = w_(k);
+      if (c == Scalar(0)) continue;
+      for (Eigen::Index j = 0; j < n_; ++j) uf_(j) += std::abs(col[j]) * c;
+    }
+    uf_ *= Scalar(16) * Eigen::NumTraits<Scalar>::epsilon();
+  }
+
+  // Rounding level of a_i'U from uf_ (u_rounding_into_uf): sum_j |a_ij| uf_j.
+  Scalar row_rounding(Eigen::Index i) const {
+    const Eigen::Index r = ref_[static_cast<std::size_t>(i)];
+    if (r < 0) return std::abs(coef_(i)) * uf_(-1 - r);
+    const Scalar* a = Dt_.col(r).data();
+    Scalar s = 0;
+    for (Eigen::Index c = 0; c < len_(r); ++c) s += std::abs(a[c]) * uf_(c);
+    return std::abs(coef_(i)) * s;
   }
 
   // a_i'U by one (short) dot product.
@@ -1112,12 +1170,30 @@ class DualActiveSetSolver {
   Check verify(const Eigen::Ref<const Vector>& b_eq, bool at_rounding_level = false) {
     const Scalar ptol = settings_.primal_tolerance, ktol = settings_.kkt_tolerance;
     const Scalar tu = u_tolerance();
+    bool have_uf = false;
     for (Eigen::Index k = 0; k < q_; ++k) {
       const Eigen::Index i = active_(k);
       const bool eq = k < qe_;
       const Scalar v = eq ? Scalar(Aeq_.row(i).dot(U_)) - b_eq(i) : row_times_U(i) - b_(i);
-      const Scalar tol = eq ? ptol * std::abs(b_eq(i)) + tu * eq_nrm_(i) : row_tolerance(i, tu);
+      const Scalar nrm = eq ? eq_nrm_(i) : nrm_(i);
+      const Scalar tol = eq ? ptol * std::abs(b_eq(i)) + tu * nrm : row_tolerance(i, tu);
       if (!(std::abs(v) <= tol)) return Check::primal;
+      // As in gather_violations: a row held only thanks to f_floor_ |a_i| is held to its own
+      // rounding level (refinement, the repair, reaches it: U is then formed anew).
+      const Scalar base = tol - f_floor_ * nrm;
+      if (std::abs(v) > base) {
+        if (!have_uf) {
+          u_rounding_into_uf();
+          have_uf = true;
+        }
+        Scalar own = 0;
+        if (eq) {
+          for (Eigen::Index j = 0; j < n_; ++j) own += std::abs(Aeq_(i, j)) * uf_(j);
+        } else {
+          own = row_rounding(i);
+        }
+        if (!(std::abs(v) <= base + own)) return Check::primal;
+      }
     }
     if (eq_dependent_) {  // implied equality rows (consistent data) must hold as well
       for (Eigen::Index i = 0; i < me_; ++i) {
@@ -1250,6 +1326,7 @@ class DualActiveSetSolver {
   Matrix H_, Aeq_, Dt_, D_, J_, Jeq_, R_;  // Dt_ columns = D_ rows = distinct directions
   Vector inv_norm_, coef_, v_, d_, z_, r_, w_, u_, U_, f_, mu_, lambda_;
   Vector rcn_;                     // rcn_(k) = |R(:,k)| = |J'a| of active position k
+  Vector uf_;                      // rounding level of each entry of U (u_rounding_into_uf)
   Vector b_, bw_, s_;              // b, b with active rows at +inf, A U - bw
   Vector nrm_, eq_nrm_;            // |a_i|, |a_eq,i| (Euclidean norms)
   Scalar floor_ = 0;               // 16 eps |b|inf + ptol rhs_scale_: the data's rounding level

@@ -1284,3 +1284,37 @@ TEST(FuzzRegression, HugeLinearTermDoesNotLoosenTheRows) {
     EXPECT_TRUE(o.built);
   }
 }
+
+// tests/fuzz/corpus/seed_pinned_rows_after_steps{,_2} (found on a first version of the fix
+// above, seeds 7 and 3): Δu controllers with the input pinned (min = max = 0), so the optimum is
+// U = 0 on rows ±(cumulative sums) <= 0 — the case the global term exists for. A warm-started
+// solve reaches U ~ 1e-16 by steps; holding the rows to their own rounding there (1e-30) made
+// refinement chase U towards 0 and ended `inaccurate`. Now U is first formed anew from the
+// working set (exactly 0) before any row is held to its own rounding.
+TEST(FuzzRegression, PinnedRowsReachedByStepsStayOptimal) {
+  for (const std::vector<std::uint8_t>& bytes :
+       {std::vector<std::uint8_t>{
+            16,  0,   2,   0,   0,   7,   3,   214, 189, 163, 64,  27,  233, 200, 203, 204, 201,
+            53,  246, 205, 31,  97,  34,  106, 225, 83,  1,   0,   0,   0,   0,   0,   0,   9,
+            13,  36,  106, 192, 76,  129, 177, 186, 242, 62,  59,  204, 201, 53,  246, 205, 31,
+            97,  34,  106, 225, 83,  1,   0,   0,   0,   0,   0,   0,   9,   13,  36,  106, 192,
+            76,  129, 177, 186, 242, 62,  59,  249, 238, 245, 133, 187, 85,  182, 114, 168, 114,
+            99,  122, 205, 116, 102, 252, 182, 14,  14,  143, 241, 132, 99,  176, 228, 178, 186,
+            41,  112, 52,  116, 240, 100, 172, 104, 247, 0,   245, 176, 43,  61,  198, 102, 244,
+            91,  222, 170, 44,  202, 237, 205, 43,  81,  87,  249, 238, 245, 133, 187, 85,  182,
+            114, 168, 114, 99,  122, 205, 116, 102, 252, 182, 14,  14,  143, 241, 132, 99,  176,
+            228, 178, 186, 41,  112, 52,  116, 240, 100, 172, 104, 247, 0,   245, 176, 43,  61,
+            198, 102, 244, 91,  222, 170, 44,  202, 237, 205, 43,  81,  87,  65,  14,  77,  238,
+            74,  242, 179, 79,  67,  10,  7,   52},
+        std::vector<std::uint8_t>{
+            16,  0,   2,   0,   0,   7,   3,   214, 189, 163, 64,  27,  233, 200, 203, 204, 201,
+            53,  246, 205, 31,  97,  34,  106, 225, 83,  1,   0,   0,   0,   0,   0,   0,   9,
+            13,  36,  106, 192, 76,  129, 177, 186, 242, 62,  59,  249, 238, 245, 133, 187, 85,
+            182, 114, 168, 114, 99,  132, 99,  176, 228, 178, 186, 41,  112, 52,  116, 240, 100,
+            172, 104, 247, 0,   245, 176, 43,  61,  198, 102, 244, 91,  222, 170, 44,  202, 237,
+            205, 0,   0,   0,   0,   0,   0,   1,   66,  242, 179, 79,  67,  10,  7,   56}}) {
+    const dmpc_fuzz::Outcome o = dmpc_fuzz::run_one(bytes.data(), bytes.size());
+    EXPECT_TRUE(o.failure.empty()) << o.failure;
+    EXPECT_TRUE(o.built);
+  }
+}

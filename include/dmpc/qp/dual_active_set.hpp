@@ -52,10 +52,12 @@ struct DualActiveSetSettings {
   /// DualActiveSetSolver::set_rhs_scale, 0 unless a caller sets it). An active row must meet it
   /// on both sides, |a_i'U - b_i| <= the same bound; equalities meet
   /// primal_tolerance * (|a_i| |U| + |b_eq,i|) + 16 eps |a_i| |f|inf / max H_ii on both sides.
-  /// The term |a_i| |f|inf / max H_ii is global; a row that passes only thanks to it must also
-  /// pass with sum_j |a_ij| uf_j in its place, uf_j = 16 eps (|J1| |J1'HU| + |J2| |J2|'|f|)_j
-  /// the size of the terms that form U_j at the final working set (J J' = H^{-1}; J1 spans the
-  /// active normals): so an entry of U decoupled from a huge one is held to its own scale.
+  /// The term |a_i| |f|inf / max H_ii is global (the rounding of U along the steps from the
+  /// unconstrained optimum); when a row passes only thanks to it, U is formed anew from the
+  /// working set, and an inactive row must then pass with sum_j |a_ij| uf_j in its place,
+  /// uf_j = 16 eps (|J1| |J1'HU| + |J2| |J2|'|f|)_j the size of the terms that form U_j there
+  /// (J J' = H^{-1}; J1 spans the active normals): an entry of U decoupled from a huge one is
+  /// held to its own scale.
   Scalar primal_tolerance = detail::default_primal_tolerance<Scalar>();
   /// Relative tolerance of the checks made before `optimal` is returned: stationarity
   /// |HU + f + A'mu + A_eq'lambda|inf <= kkt_tolerance * S (once refinement, refactoring and a
@@ -305,6 +307,7 @@ class DualActiveSetSolver {
           if (!dependent) {
             J2_times_d(nq);
             detail::axpy(n_, -t, z_.data(), U_.data());
+            fresh_ = false;
             sp -= t * d2;
           }
           u_.head(q_).noalias() -= t * r_.head(q_);
@@ -315,6 +318,7 @@ class DualActiveSetSolver {
           const Scalar t = t1;
           J2_times_d(nq);
           detail::axpy(n_, -t, z_.data(), U_.data());
+          fresh_ = false;
           u_.head(q_).noalias() -= t * r_.head(q_);
           up += t;
           add(p, up, true);
@@ -924,24 +928,31 @@ class DualActiveSetSolver {
     Scalar best = 0;
     int at = -1, count = 0;
     bool have_uf = false;
+    gray_seen_ = false;
     for (int i = 0; i < m; ++i) {
       const Scalar v = cf[i] * src[idx[i]] - bw[i];
       viol[i] = v;
       const Scalar thr = ptol * std::abs(bw[i]) + tu * nrm[i] + fl;
       bool violated = v > thr;
       if (!violated && v > Scalar(0) && ffl > Scalar(0)) {
-        // Within thr only thanks to f_floor_ |a_i| (the rounding of U bounded by the largest
-        // terms any entry of U can be formed from)? Then the row's own bound decides: the terms
-        // that form the entries of U it reads, at this working set (u_rounding_into_uf()).
-        // Without it a variable decoupled from a huge one (|f_j| / H_jj = 1e2 beside 6e21: a
-        // soft slack next to a huge input, fuzz seed 7) could leave its bound by 1e2.
+        // Within thr only thanks to f_floor_ |a_i| (global: the rounding of the largest terms
+        // any entry of U is formed from, e.g. along the steps from the unconstrained optimum)?
+        // Once U is formed anew from the working set (fresh_), the row's own bound decides: the
+        // terms that form the entries of U it reads (u_rounding_into_uf()); before that, verify()
+        // forms it anew. Without this a variable decoupled from a huge one (|f_j| / H_jj = 1e2
+        // beside 6e21: a soft slack next to a huge input, fuzz seed 7) could leave its bound by
+        // 1e2, and rows that pin U exactly could stand off by the huge one's rounding.
         const Scalar base = thr - ffl * nrm[i];
         if (v > base) {
-          if (!have_uf) {
-            u_rounding_into_uf();
-            have_uf = true;
+          if (!fresh_) {
+            gray_seen_ = true;  // verify() forms U anew first (Check::recompute)
+          } else {
+            if (!have_uf) {
+              u_rounding_into_uf();
+              have_uf = true;
+            }
+            violated = v > base + row_rounding(i);
           }
-          violated = v > base + row_rounding(i);
         }
       }
       if (violated) {
@@ -1054,6 +1065,7 @@ class DualActiveSetSolver {
     detail::gemv(n_, nq, J_.data() + q_ * n_, n_, d_.data() + q_, U_.data(), Scalar(-1), true);
     u_.head(q_) = -(w_.head(q_) + d_.head(q_));
     solve_R(u_);
+    fresh_ = true;
   }
 
   // Dual-feasible start: U and multipliers for the working set held as equalities; rows whose
@@ -1085,6 +1097,7 @@ class DualActiveSetSolver {
     detail::gemv(n_, q_, J_.data(), n_, w_.data(), U_.data(), Scalar(-1), true);
     solve_R(w_);
     u_.head(q_) += w_.head(q_);
+    fresh_ = false;
   }
 
   // Drops every inequality from the working set; J returns to the equality-only factor.
@@ -1160,7 +1173,7 @@ class DualActiveSetSolver {
     }
   }
 
-  enum class Check { ok, primal, dual, stationarity };
+  enum class Check { ok, primal, dual, stationarity, recompute };
 
   // The checks behind `optimal` (the inactive rows were just evaluated at this U):
   // active rows and equalities two-sided within the relative primal tolerance, multipliers
@@ -1170,7 +1183,6 @@ class DualActiveSetSolver {
   Check verify(const Eigen::Ref<const Vector>& b_eq, bool at_rounding_level = false) {
     const Scalar ptol = settings_.primal_tolerance, ktol = settings_.kkt_tolerance;
     const Scalar tu = u_tolerance();
-    bool have_uf = false;
     for (Eigen::Index k = 0; k < q_; ++k) {
       const Eigen::Index i = active_(k);
       const bool eq = k < qe_;
@@ -1178,23 +1190,12 @@ class DualActiveSetSolver {
       const Scalar nrm = eq ? eq_nrm_(i) : nrm_(i);
       const Scalar tol = eq ? ptol * std::abs(b_eq(i)) + tu * nrm : row_tolerance(i, tu);
       if (!(std::abs(v) <= tol)) return Check::primal;
-      // As in gather_violations: a row held only thanks to f_floor_ |a_i| is held to its own
-      // rounding level (refinement, the repair, reaches it: U is then formed anew).
-      const Scalar base = tol - f_floor_ * nrm;
-      if (std::abs(v) > base) {
-        if (!have_uf) {
-          u_rounding_into_uf();
-          have_uf = true;
-        }
-        Scalar own = 0;
-        if (eq) {
-          for (Eigen::Index j = 0; j < n_; ++j) own += std::abs(Aeq_(i, j)) * uf_(j);
-        } else {
-          own = row_rounding(i);
-        }
-        if (!(std::abs(v) <= base + own)) return Check::primal;
-      }
+      // Held only thanks to f_floor_ |a_i| (see gather_violations) by a U that steps or
+      // refinement produced: form U anew from the working set first.
+      if (!at_rounding_level && !fresh_ && std::abs(v) > tol - f_floor_ * nrm)
+        return Check::recompute;
     }
+    if (!at_rounding_level && !fresh_ && gray_seen_) return Check::recompute;
     if (eq_dependent_) {  // implied equality rows (consistent data) must hold as well
       for (Eigen::Index i = 0; i < me_; ++i) {
         if (!eq_dep_(i)) continue;
@@ -1239,6 +1240,10 @@ class DualActiveSetSolver {
   // multiplier is negative (dual) or by refactoring the working set (stationarity: the
   // updated factor drifted); A U is then evaluated again.
   void repair(Check c, const Eigen::Ref<const Vector>& b_eq) {
+    if (c == Check::recompute) {  // U formed anew: fresh_, so the rows' own rounding decides
+      start_from_working_set(b_eq);
+      return;
+    }
     if (c == Check::primal) {
       refine_working_set(b_eq);
       return;
@@ -1345,6 +1350,9 @@ class DualActiveSetSolver {
   IndexVector active_, saved_;
   std::vector<unsigned char> is_active_;
   bool eq_dependent_ = false, warm_valid_ = false, certified_ = false;
+  // U was formed by solve_working_set (no step or refinement since); gather_violations met a row
+  // that holds only thanks to f_floor_ while U was not fresh (verify() then recomputes U).
+  bool fresh_ = false, gray_seen_ = false;
   long long rotations_since_refresh_ = 0;
   QpStatus status_ = QpStatus::not_run;
   int iterations_ = 0;

@@ -1318,3 +1318,24 @@ TEST(FuzzRegression, PinnedRowsReachedByStepsStayOptimal) {
     EXPECT_TRUE(o.built);
   }
 }
+
+// Two more inputs found on first versions of the fixes above (kept as corpus seeds):
+// seed_degenerate_working_set (seed 7: 33 variables, 198 rows, a nearly degenerate working set
+// with projection coefficients ~1e8 |d|) cycled to max_iterations when every row whose part
+// outside the active span is at the combination's rounding level was taken for dependent — now
+// only when the step it implies is absurd; seed_equality_pins_rounding_rhs (seed 3: n = 1,
+// bounds 0 <= U <= 0 and an equality 1.08 U = -2.3e-23, rounding of B_eq x) was `infeasible`
+// when the rows' own rounding counted |J1'HU| only — now the unconstrained terms |J||J|'|f| too.
+TEST(FuzzRegression, FirstVersionsOfTheRoundingFixes) {
+  for (const std::vector<std::uint8_t>& bytes :
+       {std::vector<std::uint8_t>{87,  87,  66,  22,  122, 56,  82,  134, 25,  92,  103, 159,
+                                  156, 105, 148, 228, 91,  138, 177, 9,   128, 18,  220, 173,
+                                  227, 213, 255, 255, 255, 255, 249, 0,   0,   80,  137, 228,
+                                  122, 56,  82,  134, 25,  92,  103, 158, 111, 166, 89,  0},
+        std::vector<std::uint8_t>{1, 0,   0,  0, 0, 59, 0, 137, 200, 200, 0, 0,
+                                  1, 128, 58, 1, 0, 8,  0, 240, 0,   0,   0, 198}}) {
+    const dmpc_fuzz::Outcome o = dmpc_fuzz::run_one(bytes.data(), bytes.size());
+    EXPECT_TRUE(o.failure.empty()) << o.failure;
+    EXPECT_TRUE(o.built);
+  }
+}

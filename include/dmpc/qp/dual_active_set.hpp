@@ -55,7 +55,7 @@ struct DualActiveSetSettings {
   /// The term |a_i| |f|inf / max H_ii is global (the rounding of U along the steps from the
   /// unconstrained optimum); when a row passes only thanks to it, U is formed anew from the
   /// working set, and an inactive row must then pass with sum_j |a_ij| uf_j in its place,
-  /// uf_j = 16 eps (|J1| |J1'HU| + |J2| |J2|'|f|)_j the size of the terms that form U_j there
+  /// uf_j = 16 eps (|J1| |J1'HU| + |J| |J|'|f|)_j the size of the terms that form U_j there
   /// (J J' = H^{-1}; J1 spans the active normals): an entry of U decoupled from a huge one is
   /// held to its own scale.
   Scalar primal_tolerance = detail::default_primal_tolerance<Scalar>();
@@ -68,10 +68,10 @@ struct DualActiveSetSettings {
   /// relative margin an infeasibility certificate must have (see infeasibility_certificate()).
   Scalar kkt_tolerance = detail::default_kkt_tolerance<Scalar>();
   /// A constraint normal a is treated as linearly dependent on the active normals when the part
-  /// of d = L^{-1}a orthogonal to them is below dependency_tolerance times the larger of |d| and
-  /// sum_k |c_k| |L^{-1}a_k| (c: the coefficients of d's projection on the active normals a_k;
-  /// a combination with large, cancelling coefficients carries the factor's rounding times
-  /// them).
+  /// of d = L^{-1}a orthogonal to them is below dependency_tolerance * |d|, or below both
+  /// sqrt(dependency_tolerance) * |d| and dependency_tolerance * sum_k |c_k| |L^{-1}a_k| (c: the
+  /// coefficients of d's projection on the active normals a_k; a combination with large,
+  /// cancelling coefficients carries the factor's rounding times them).
   Scalar dependency_tolerance = Scalar(1e4) * Eigen::NumTraits<Scalar>::epsilon();
   /// Start each solve from the previous solve's active set (recomputing U and the multipliers
   /// for the new f, b, b_eq, and dropping rows whose multiplier turns negative).
@@ -261,7 +261,17 @@ class DualActiveSetSolver {
         const Scalar dep = settings_.dependency_tolerance;
         // r = R^{-1} d1: rate at which the active multipliers decrease (set by is_dependent).
         Scalar d2 = 0;
-        const bool dependent = is_dependent(&d2);
+        bool suspect = false;
+        bool dependent = is_dependent(&d2, &suspect);
+        // A row whose part outside the active span is at the rounding level of the combination
+        // (J'a_k is orthogonal to J2 only to the factor's rounding, times the coefficients c_k)
+        // is dependent when the full step it implies is absurd: sp / |d2| (its length in the H
+        // metric) beyond 1e4 times the scale of the problem there, |U|_H + |b_p| / |d| +
+        // |L^{-1} f| (fuzz, CI seed 1: exactly dependent output rows with |c| up to 8e3 showed
+        // |d2| = 8e-10 |d| and a step of 4e16 threw U to 5e7). A small step on the same
+        // evidence is taken (a nearly degenerate working set, |c| ~ 1e8 |d|: treating those
+        // rows as dependent made the method cycle, fuzz seed 7).
+        if (suspect) dependent = absurd_step(p, sp, d2);
         // Entries of r at rounding level cannot block: they arise when a_p is a combination of
         // active rows and would give absurd steps. The test is on r_k |a_k| (the rate of the
         // force mu_k a_k), so that rows of very different norms are compared fairly.
@@ -665,14 +675,16 @@ class DualActiveSetSolver {
 
   // True when d = J'a has a negligible component d2 (entries q_..n-1) outside the span of the
   // active normals; sets r_ = R^{-1} d1, the coefficients c of d's projection on the active
-  // normals (a = sum_k c_k a_k + J2 d2), and *d2_out = |d2|^2. Negligible: |d2| <=
-  // dependency_tolerance * max(|d|, sum_k |c_k| |R(:,k)|), where |R(:,k)| = |J'a_k| (kept in
-  // rcn_). The second term matters for rows that are combinations with large, cancelling
-  // coefficients (the output rows of a long horizon, duplicated inputs): J2'a_k is zero only to
-  // the factor's rounding, relative to |R(:,k)|, and enters d2 multiplied by c_k — a truly
-  // dependent row then shows |d2| / |d| far above the rounding of one product (seen: 8e-10,
-  // with |c| up to 8e3), and its "full step" sp / |d2|^2 throws U out by orders of magnitude.
-  bool is_dependent(Scalar* d2_out = nullptr) {
+  // normals (a = sum_k c_k a_k + J2 d2), and *d2_out = |d2|^2. Negligible: |d2| <= dep |d|
+  // (dep = dependency_tolerance). *suspect (when asked): not negligible, but |d2| <= sqrt(dep)
+  // |d| and |d2| <= dep sum_k |c_k| |R(:,k)|, where |R(:,k)| = |J'a_k| (kept in rcn_): d2 is
+  // then at the rounding level of the combination (solve() decides by the step it would give). The
+  // second term matters for rows that are combinations with large, cancelling coefficients (the
+  // output rows of a long horizon, duplicated inputs): J2'a_k is zero only to the factor's
+  // rounding, relative to |R(:,k)|, and enters d2 multiplied by c_k — a truly dependent row then
+  // shows |d2| / |d| far above the rounding of one product (seen: 8e-10, with |c| up to 8e3), and
+  // its "full step" sp / |d2|^2 throws U out by orders of magnitude.
+  bool is_dependent(Scalar* d2_out = nullptr, bool* suspect = nullptr) {
     const Eigen::Index nq = n_ - q_;
     const Scalar d2 = detail::dot(d_.data() + q_, d_.data() + q_, nq);
     const Scalar dn = d2 + detail::dot(d_.data(), d_.data(), q_);
@@ -682,7 +694,25 @@ class DualActiveSetSolver {
     for (Eigen::Index k = 0; k < q_; ++k) cm += std::abs(r_(k)) * rcn_(k);
     if (d2_out) *d2_out = d2;
     const Scalar dep = settings_.dependency_tolerance;
-    return dn == Scalar(0) || !(d2 > dep * dep * std::max(dn, cm * cm));
+    const bool plain = dn == Scalar(0) || !(d2 > dep * dep * dn);
+    if (suspect) *suspect = !plain && !(d2 > dep * dn) && !(d2 > dep * dep * cm * cm);
+    return plain;
+  }
+
+  // Whether the full step for row p (violation sp, |d2|^2 = d2 with d_ = J'a_p) is longer, in
+  // the H metric, than 1e4 (|U|_H + |b_p| / |d| + |L^{-1} f|) (see solve()). O(n^2); only for
+  // suspect rows. Uses g_ (free inside an iteration).
+  bool absurd_step(Eigen::Index p, Scalar sp, Scalar d2) {
+    detail::gemv(n_, n_, H_.data(), n_, U_.data(), g_.data(), Scalar(1), false);
+    Scalar uh = U_.dot(g_), fl = 0;
+    for (Eigen::Index k = 0; k < n_; ++k) {
+      const Scalar c = detail::dot(J_.col(k).data(), f_.data(), n_);
+      fl += c * c;
+    }
+    const Scalar dn = detail::dot(d_.data(), d_.data(), n_);
+    const Scalar scale =
+        std::sqrt(std::max(uh, Scalar(0))) + std::abs(b_(p)) / std::sqrt(dn) + std::sqrt(fl);
+    return sp > Scalar(1e4) * scale * std::sqrt(d2);
   }
 
   // Rotates columns i, k of J (J <- J G); c, s from make_givens.
@@ -973,20 +1003,19 @@ class DualActiveSetSolver {
     return best;
   }
 
-  // uf_ = 16 eps (|J1| |w| + |J2| (|J2|'|f|)) with w = J1'H U: the size of the terms that form
-  // each entry of U = J1 w - J2 J2'f (solve_working_set; J'HJ = I gives w = J1'HU), i.e. U's
-  // rounding level at this working set, entry by entry. O(n^2); uses d_, w_, g_ (free between
+  // uf_ = 16 eps (|J1| |w| + |J| (|J|'|f|)) with w = J1'H U: the size of the terms that form
+  // each entry of U = J1 w - J2 J2'f (solve_working_set; J'HJ = I gives w = J1'HU) and of the
+  // unconstrained optimum -J J'f, i.e. U's rounding level at this working set, entry by entry
+  // (the f terms over all of J: an entry pinned by the active rows near 0 while the cost pulls
+  // it to O(|f|/H) is at the rounding of that, fuzz seed 3). O(n^2); uses w_, g_ (free between
   // iterations).
   void u_rounding_into_uf() {
     detail::gemv(n_, n_, H_.data(), n_, U_.data(), g_.data(), Scalar(1), false);  // g = H U
     for (Eigen::Index k = 0; k < n_; ++k) {
       const Scalar* col = J_.col(k).data();
       Scalar c = 0;
-      if (k < q_) {
-        c = std::abs(detail::dot(col, g_.data(), n_));
-      } else {
-        for (Eigen::Index j = 0; j < n_; ++j) c += std::abs(col[j]) * std::abs(f_(j));
-      }
+      for (Eigen::Index j = 0; j < n_; ++j) c += std::abs(col[j]) * std::abs(f_(j));
+      if (k < q_) c += std::abs(detail::dot(col, g_.data(), n_));
       w_(k) = c;
     }
     uf_.setZero();

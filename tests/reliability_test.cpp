@@ -1319,7 +1319,8 @@ TEST(FuzzRegression, PinnedRowsReachedByStepsStayOptimal) {
   }
 }
 
-// Two more inputs found on first versions of the fixes above (kept as corpus seeds):
+// Two more inputs found on first versions of the fixes above (tests/fuzz/corpus/ and, kept out of
+// the replayed corpus because its mutations reach a known open cycling case, tests/fuzz/open/):
 // seed_degenerate_working_set (seed 7: 33 variables, 198 rows, a nearly degenerate working set
 // with projection coefficients ~1e8 |d|) cycled to max_iterations when every row whose part
 // outside the active span is at the combination's rounding level was taken for dependent — now

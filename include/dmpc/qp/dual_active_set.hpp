@@ -68,10 +68,13 @@ struct DualActiveSetSettings {
   /// relative margin an infeasibility certificate must have (see infeasibility_certificate()).
   Scalar kkt_tolerance = detail::default_kkt_tolerance<Scalar>();
   /// A constraint normal a is treated as linearly dependent on the active normals when the part
-  /// of d = L^{-1}a orthogonal to them is below dependency_tolerance * |d|, or below both
-  /// sqrt(dependency_tolerance) * |d| and dependency_tolerance * sum_k |c_k| |L^{-1}a_k| (c: the
-  /// coefficients of d's projection on the active normals a_k; a combination with large,
-  /// cancelling coefficients carries the factor's rounding times them).
+  /// of d = L^{-1}a orthogonal to them is below dependency_tolerance * |d|. A row being added is
+  /// also treated as dependent when that part is below both sqrt(dependency_tolerance) * |d| and
+  /// dependency_tolerance * sum_k |c_k| |L^{-1}a_k| (c: the coefficients of d's projection on the
+  /// active normals a_k; a combination with large, cancelling coefficients carries the factor's
+  /// rounding times them) and the full step it implies is longer, in the H metric, than 1e4
+  /// times |U|_H + |b_p| / |d| + |L^{-1} f| (equality rows at construction and the rows of a
+  /// refactorization use the first test only).
   Scalar dependency_tolerance = Scalar(1e4) * Eigen::NumTraits<Scalar>::epsilon();
   /// Start each solve from the previous solve's active set (recomputing U and the multipliers
   /// for the new f, b, b_eq, and dropping rows whose multiplier turns negative).
@@ -1126,7 +1129,8 @@ class DualActiveSetSolver {
     detail::gemv(n_, q_, J_.data(), n_, w_.data(), U_.data(), Scalar(-1), true);
     solve_R(w_);
     u_.head(q_) += w_.head(q_);
-    fresh_ = false;
+    // fresh_ is kept: refinement of a U formed from the working set keeps it so (clearing it
+    // made verify() undo each refinement with a recompute, and the repairs ran out).
   }
 
   // Drops every inequality from the working set; J returns to the equality-only factor.
@@ -1209,6 +1213,9 @@ class DualActiveSetSolver {
   // nonnegative and stationarity within kkt_tolerance relative to S (see Settings).
   // `at_rounding_level` also accepts a stationarity residual up to the rounding level of H U
   // (used once the repairs are exhausted: refinement cannot go below what H U resolves).
+  // Check::recompute: a row holds only thanks to the global term f_floor_ |a_i| at a U that
+  // steps produced (not fresh_): U is to be formed anew from the working set first (skipped
+  // with at_rounding_level).
   Check verify(const Eigen::Ref<const Vector>& b_eq, bool at_rounding_level = false) {
     const Scalar ptol = settings_.primal_tolerance, ktol = settings_.kkt_tolerance;
     const Scalar tu = u_tolerance();
@@ -1267,7 +1274,8 @@ class DualActiveSetSolver {
 
   // What fails in verify() is repaired by refinement (active rows), by dropping the rows whose
   // multiplier is negative (dual) or by refactoring the working set (stationarity: the
-  // updated factor drifted); A U is then evaluated again.
+  // updated factor drifted), or U is formed anew from the working set (recompute); A U is then
+  // evaluated again.
   void repair(Check c, const Eigen::Ref<const Vector>& b_eq) {
     if (c == Check::recompute) {  // U formed anew: fresh_, so the rows' own rounding decides
       start_from_working_set(b_eq);

@@ -986,6 +986,14 @@ dmpc_fuzz::Outcome replay(std::initializer_list<std::uint8_t> bytes) {
   const std::vector<std::uint8_t> v(bytes);
   return dmpc_fuzz::run_one(v.data(), v.size());
 }
+// Replays each input: no invariant violated, the controller built.
+void expect_clean_replays(std::initializer_list<std::vector<std::uint8_t>> inputs) {
+  for (const std::vector<std::uint8_t>& bytes : inputs) {
+    const dmpc_fuzz::Outcome o = dmpc_fuzz::run_one(bytes.data(), bytes.size());
+    EXPECT_TRUE(o.failure.empty()) << o.failure;
+    EXPECT_TRUE(o.built);
+  }
+}
 }  // namespace
 
 // tests/fuzz/corpus/finding_limit_max_minus_inf: input_limits(min = −inf, max = −inf) on a
@@ -1265,24 +1273,19 @@ TEST(FuzzRegression, DependentOutputRowsAreInfeasible) {
 // ReliabilityFiles.DecoupledSlackBesideAHugeInputKeepsItsBound / OppositeBoundsPinAVariableExactly
 // (qp_test).
 TEST(FuzzRegression, HugeLinearTermDoesNotLoosenTheRows) {
-  for (const std::vector<std::uint8_t>& bytes :
-       {std::vector<std::uint8_t>{
-            16,  0,   2,   0,   0,   246, 246, 7,   3,   214, 255, 255, 255, 0,   0,   255,
-            255, 0,   0,   128, 0,   0,   4,   2,   150, 180, 170, 140, 46,  0,   0,   0,
-            0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   200, 200, 200, 0,
-            0,   1,   240, 0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,
-            0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,
-            200, 200, 0,   0,   1,   0,   0,   43,  195, 144, 124, 150, 23,  235, 94,  80,
-            137, 128, 1,   0,   1,   61,  100, 120, 0,   3,   165, 109, 19,  44,  222, 214,
-            104, 104, 104, 122, 126, 36,  105, 114, 31,  203, 58,  104},
-        std::vector<std::uint8_t>{16,  0,   2,   0,   0,   246, 7,   3,   214, 1,   255,
-                                  255, 0,   0,   255, 255, 128, 18,  7,   9,   97,  243,
-                                  125, 228, 50,  221, 253, 201, 157, 110, 117, 175, 101,
-                                  71,  207, 177, 27,  66,  7,   36,  31,  203, 58,  104}}) {
-    const dmpc_fuzz::Outcome o = dmpc_fuzz::run_one(bytes.data(), bytes.size());
-    EXPECT_TRUE(o.failure.empty()) << o.failure;
-    EXPECT_TRUE(o.built);
-  }
+  expect_clean_replays(
+      {std::vector<std::uint8_t>{
+           16,  0,   2,   0,   0,   246, 246, 7,   3,   214, 255, 255, 255, 0,   0,   255, 255, 0,
+           0,   128, 0,   0,   4,   2,   150, 180, 170, 140, 46,  0,   0,   0,   0,   0,   0,   0,
+           0,   0,   0,   0,   0,   0,   0,   0,   200, 200, 200, 0,   0,   1,   240, 0,   0,   0,
+           0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,   0,
+           0,   0,   0,   0,   0,   0,   0,   0,   200, 200, 0,   0,   1,   0,   0,   43,  195, 144,
+           124, 150, 23,  235, 94,  80,  137, 128, 1,   0,   1,   61,  100, 120, 0,   3,   165, 109,
+           19,  44,  222, 214, 104, 104, 104, 122, 126, 36,  105, 114, 31,  203, 58,  104},
+       std::vector<std::uint8_t>{16,  0,   2,   0,   0,   246, 7,   3,   214, 1,   255,
+                                 255, 0,   0,   255, 255, 128, 18,  7,   9,   97,  243,
+                                 125, 228, 50,  221, 253, 201, 157, 110, 117, 175, 101,
+                                 71,  207, 177, 27,  66,  7,   36,  31,  203, 58,  104}});
 }
 
 // tests/fuzz/corpus/seed_pinned_rows_after_steps{,_2} (found on a first version of the fix
@@ -1292,31 +1295,26 @@ TEST(FuzzRegression, HugeLinearTermDoesNotLoosenTheRows) {
 // refinement chase U towards 0 and ended `inaccurate`. Now U is first formed anew from the
 // working set (exactly 0) before any row is held to its own rounding.
 TEST(FuzzRegression, PinnedRowsReachedByStepsStayOptimal) {
-  for (const std::vector<std::uint8_t>& bytes :
-       {std::vector<std::uint8_t>{
-            16,  0,   2,   0,   0,   7,   3,   214, 189, 163, 64,  27,  233, 200, 203, 204, 201,
-            53,  246, 205, 31,  97,  34,  106, 225, 83,  1,   0,   0,   0,   0,   0,   0,   9,
-            13,  36,  106, 192, 76,  129, 177, 186, 242, 62,  59,  204, 201, 53,  246, 205, 31,
-            97,  34,  106, 225, 83,  1,   0,   0,   0,   0,   0,   0,   9,   13,  36,  106, 192,
-            76,  129, 177, 186, 242, 62,  59,  249, 238, 245, 133, 187, 85,  182, 114, 168, 114,
-            99,  122, 205, 116, 102, 252, 182, 14,  14,  143, 241, 132, 99,  176, 228, 178, 186,
-            41,  112, 52,  116, 240, 100, 172, 104, 247, 0,   245, 176, 43,  61,  198, 102, 244,
-            91,  222, 170, 44,  202, 237, 205, 43,  81,  87,  249, 238, 245, 133, 187, 85,  182,
-            114, 168, 114, 99,  122, 205, 116, 102, 252, 182, 14,  14,  143, 241, 132, 99,  176,
-            228, 178, 186, 41,  112, 52,  116, 240, 100, 172, 104, 247, 0,   245, 176, 43,  61,
-            198, 102, 244, 91,  222, 170, 44,  202, 237, 205, 43,  81,  87,  65,  14,  77,  238,
-            74,  242, 179, 79,  67,  10,  7,   52},
-        std::vector<std::uint8_t>{
-            16,  0,   2,   0,   0,   7,   3,   214, 189, 163, 64,  27,  233, 200, 203, 204, 201,
-            53,  246, 205, 31,  97,  34,  106, 225, 83,  1,   0,   0,   0,   0,   0,   0,   9,
-            13,  36,  106, 192, 76,  129, 177, 186, 242, 62,  59,  249, 238, 245, 133, 187, 85,
-            182, 114, 168, 114, 99,  132, 99,  176, 228, 178, 186, 41,  112, 52,  116, 240, 100,
-            172, 104, 247, 0,   245, 176, 43,  61,  198, 102, 244, 91,  222, 170, 44,  202, 237,
-            205, 0,   0,   0,   0,   0,   0,   1,   66,  242, 179, 79,  67,  10,  7,   56}}) {
-    const dmpc_fuzz::Outcome o = dmpc_fuzz::run_one(bytes.data(), bytes.size());
-    EXPECT_TRUE(o.failure.empty()) << o.failure;
-    EXPECT_TRUE(o.built);
-  }
+  expect_clean_replays(
+      {std::vector<std::uint8_t>{
+           16,  0,   2,   0,   0,   7,   3,   214, 189, 163, 64,  27,  233, 200, 203, 204, 201, 53,
+           246, 205, 31,  97,  34,  106, 225, 83,  1,   0,   0,   0,   0,   0,   0,   9,   13,  36,
+           106, 192, 76,  129, 177, 186, 242, 62,  59,  204, 201, 53,  246, 205, 31,  97,  34,  106,
+           225, 83,  1,   0,   0,   0,   0,   0,   0,   9,   13,  36,  106, 192, 76,  129, 177, 186,
+           242, 62,  59,  249, 238, 245, 133, 187, 85,  182, 114, 168, 114, 99,  122, 205, 116, 102,
+           252, 182, 14,  14,  143, 241, 132, 99,  176, 228, 178, 186, 41,  112, 52,  116, 240, 100,
+           172, 104, 247, 0,   245, 176, 43,  61,  198, 102, 244, 91,  222, 170, 44,  202, 237, 205,
+           43,  81,  87,  249, 238, 245, 133, 187, 85,  182, 114, 168, 114, 99,  122, 205, 116, 102,
+           252, 182, 14,  14,  143, 241, 132, 99,  176, 228, 178, 186, 41,  112, 52,  116, 240, 100,
+           172, 104, 247, 0,   245, 176, 43,  61,  198, 102, 244, 91,  222, 170, 44,  202, 237, 205,
+           43,  81,  87,  65,  14,  77,  238, 74,  242, 179, 79,  67,  10,  7,   52},
+       std::vector<std::uint8_t>{
+           16,  0,   2,   0,   0,   7,   3,   214, 189, 163, 64,  27,  233, 200, 203, 204, 201,
+           53,  246, 205, 31,  97,  34,  106, 225, 83,  1,   0,   0,   0,   0,   0,   0,   9,
+           13,  36,  106, 192, 76,  129, 177, 186, 242, 62,  59,  249, 238, 245, 133, 187, 85,
+           182, 114, 168, 114, 99,  132, 99,  176, 228, 178, 186, 41,  112, 52,  116, 240, 100,
+           172, 104, 247, 0,   245, 176, 43,  61,  198, 102, 244, 91,  222, 170, 44,  202, 237,
+           205, 0,   0,   0,   0,   0,   0,   1,   66,  242, 179, 79,  67,  10,  7,   56}});
 }
 
 // Two more inputs found on first versions of the fixes above (tests/fuzz/corpus/ and, kept out of
@@ -1328,15 +1326,11 @@ TEST(FuzzRegression, PinnedRowsReachedByStepsStayOptimal) {
 // bounds 0 <= U <= 0 and an equality 1.08 U = -2.3e-23, rounding of B_eq x) was `infeasible`
 // when the rows' own rounding counted |J1'HU| only — now the unconstrained terms |J||J|'|f| too.
 TEST(FuzzRegression, FirstVersionsOfTheRoundingFixes) {
-  for (const std::vector<std::uint8_t>& bytes :
-       {std::vector<std::uint8_t>{87,  87,  66,  22,  122, 56,  82,  134, 25,  92,  103, 159,
-                                  156, 105, 148, 228, 91,  138, 177, 9,   128, 18,  220, 173,
-                                  227, 213, 255, 255, 255, 255, 249, 0,   0,   80,  137, 228,
-                                  122, 56,  82,  134, 25,  92,  103, 158, 111, 166, 89,  0},
-        std::vector<std::uint8_t>{1, 0,   0,  0, 0, 59, 0, 137, 200, 200, 0, 0,
-                                  1, 128, 58, 1, 0, 8,  0, 240, 0,   0,   0, 198}}) {
-    const dmpc_fuzz::Outcome o = dmpc_fuzz::run_one(bytes.data(), bytes.size());
-    EXPECT_TRUE(o.failure.empty()) << o.failure;
-    EXPECT_TRUE(o.built);
-  }
+  expect_clean_replays(
+      {std::vector<std::uint8_t>{87,  87,  66,  22,  122, 56,  82,  134, 25,  92,  103, 159,
+                                 156, 105, 148, 228, 91,  138, 177, 9,   128, 18,  220, 173,
+                                 227, 213, 255, 255, 255, 255, 249, 0,   0,   80,  137, 228,
+                                 122, 56,  82,  134, 25,  92,  103, 158, 111, 166, 89,  0},
+       std::vector<std::uint8_t>{1, 0,   0,  0, 0, 59, 0, 137, 200, 200, 0, 0,
+                                 1, 128, 58, 1, 0, 8,  0, 240, 0,   0,   0, 198}});
 }

@@ -693,12 +693,17 @@ class DualActiveSetSolver {
     const Scalar dn = d2 + detail::dot(d_.data(), d_.data(), q_);
     r_.head(q_) = d_.head(q_);
     solve_R(r_);
-    Scalar cm = 0;
-    for (Eigen::Index k = 0; k < q_; ++k) cm += std::abs(r_(k)) * rcn_(k);
     if (d2_out) *d2_out = d2;
     const Scalar dep = settings_.dependency_tolerance;
     const bool plain = dn == Scalar(0) || !(d2 > dep * dep * dn);
-    if (suspect) *suspect = !plain && !(d2 > dep * dn) && !(d2 > dep * dep * cm * cm);
+    if (suspect) {
+      *suspect = false;
+      if (!plain && !(d2 > dep * dn)) {  // the combination's size only for near rows
+        Scalar cm = 0;
+        for (Eigen::Index k = 0; k < q_; ++k) cm += std::abs(r_(k)) * rcn_(k);
+        *suspect = !(d2 > dep * dep * cm * cm);
+      }
+    }
     return plain;
   }
 

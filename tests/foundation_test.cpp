@@ -8,6 +8,7 @@
 #include <Eigen/QR>
 #include <algorithm>
 #include <complex>
+#include <limits>
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "test_helpers.hpp"
@@ -400,4 +401,51 @@ TEST(Linalg, CholeskySolvesAndProductMatchEigen) {
   VectorXd z(300);
   dmpc::detail::gemv_t(230, 300, P.data(), 230, y.data(), z.data(), 1.0, false);
   EXPECT_LT(rel_diff(z, VectorXd(P.transpose() * y)), 1e-14);
+  // Every branch of the kernels: Eigen's GEMV for alpha = ±1 above 64 entries, plain loops for
+  // small products and for any other alpha; with and without accumulation.
+  for (const Eigen::Index rows : {3, 230})
+    for (const double alpha : {1.0, -1.0, 0.37})
+      for (const bool add : {false, true}) {
+        const MatrixXd A = P.topLeftCorner(rows, rows == 3 ? 4 : 300);
+        const VectorXd x = Q.col(1).head(A.cols()), w = Q.col(2).head(A.rows());
+        VectorXd y0 = VectorXd::Constant(A.rows(), 0.5), z0 = VectorXd::Constant(A.cols(), -2.0);
+        const VectorXd yref = (add ? y0 : VectorXd::Zero(A.rows())) + alpha * A * x;
+        const VectorXd zref = (add ? z0 : VectorXd::Zero(A.cols())) + alpha * A.transpose() * w;
+        dmpc::detail::gemv(A.rows(), A.cols(), A.data(), A.rows(), x.data(), y0.data(), alpha, add);
+        dmpc::detail::gemv_t(A.rows(), A.cols(), A.data(), A.rows(), w.data(), z0.data(), alpha,
+                             add);
+        EXPECT_LT(rel_diff(y0, yref), 1e-14) << rows << " " << alpha << " " << add;
+        EXPECT_LT(rel_diff(z0, zref), 1e-14) << rows << " " << alpha << " " << add;
+      }
+}
+
+// The loops that replace Eigen's allFinite(), cwiseAbs().maxCoeff() and row().norm() in the
+// headers (for their compile cost) agree with Eigen on fixed, dynamic and block arguments.
+TEST(Linalg, FiniteMaxAbsAndRowNormHelpersMatchEigen) {
+  const MatrixXd M = random_matrix(7, 5);
+  EXPECT_TRUE(dmpc::detail::all_finite(M));
+  EXPECT_EQ(dmpc::detail::max_abs(M), M.cwiseAbs().maxCoeff());
+  EXPECT_EQ(dmpc::detail::max_abs(M.block(1, 2, 3, 2)), M.block(1, 2, 3, 2).cwiseAbs().maxCoeff());
+  EXPECT_EQ(dmpc::detail::max_abs(MatrixXd(0, 3)), 0.0);
+  for (Eigen::Index i = 0; i < M.rows(); ++i)
+    EXPECT_NEAR(dmpc::detail::row_norm(M, i), M.row(i).norm(), 1e-15 * M.row(i).norm());
+  const double bad[] = {std::numeric_limits<double>::quiet_NaN(),
+                        std::numeric_limits<double>::infinity(),
+                        -std::numeric_limits<double>::infinity()};
+  for (const double v : bad)
+    for (Eigen::Index i = 0; i < M.rows(); ++i)
+      for (Eigen::Index j = 0; j < M.cols(); ++j) {
+        MatrixXd B = M;
+        B(i, j) = v;
+        EXPECT_FALSE(dmpc::detail::all_finite(B));
+        EXPECT_EQ(dmpc::detail::all_finite(B.col(j)), B.col(j).allFinite());
+        EXPECT_EQ(dmpc::detail::all_finite(B.row(i).head(2)), B.row(i).head(2).allFinite());
+      }
+  Eigen::Vector2d f(1.0, -3.0);
+  EXPECT_TRUE(dmpc::detail::all_finite(f));
+  EXPECT_EQ(dmpc::detail::max_abs(f), 3.0);
+  f(1) = bad[0];
+  EXPECT_FALSE(dmpc::detail::all_finite(f));
+  EXPECT_TRUE(dmpc::detail::all_finite(Eigen::Matrix<double, 1, 1>::Zero()));
+  EXPECT_FALSE(dmpc::detail::all_finite(Eigen::Matrix<double, 1, 1>::Constant(bad[1])));
 }

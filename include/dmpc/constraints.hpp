@@ -51,7 +51,11 @@ class Limit {
   VectorX<Scalar> expand(Index channels, Index steps, const std::string& name) const {
     detail::check_not_nan(v_, name);
     if (v_.size() == 1) return VectorX<Scalar>::Constant(channels * steps, v_(0));
-    if (v_.size() == channels) return v_.replicate(steps, 1);
+    if (v_.size() == channels) {  // the per-channel values repeated on every step
+      VectorX<Scalar> e(channels * steps);
+      for (Index s = 0; s < steps; ++s) e.segment(s * channels, channels) = v_;
+      return e;
+    }
     detail::require(
         v_.size() == channels * steps,
         detail::cat(name, ": wrong size: expected 1 (scalar), ", channels, " (per channel) or ",
@@ -350,11 +354,13 @@ class ConstraintBuilder {
     s.B_u.setZero(r, m);
     for (Index i = 0; i < Index(rows_.size()); ++i) {
       const Row& row = rows_[std::size_t(i)];
-      s.A.row(i).head(nU) = row.a.transpose();
+      // Entry by entry: row-block assignments would instantiate Eigen's block kernels for each
+      // of the three matrix types in every user TU (docs/performance.md, "Compile cost").
+      for (Index j = 0; j < nU; ++j) s.A(i, j) = row.a(j);
       if (row.slack >= 0) s.A(i, nU + row.slack) = -1;  // a'U − ε ≤ b
       s.b0(i) = row.b0;
-      s.B_x.row(i) = row.bx.transpose();
-      s.B_u.row(i) = row.bu.transpose();
+      for (Index j = 0; j < n; ++j) s.B_x(i, j) = row.bx(j);
+      for (Index j = 0; j < m; ++j) s.B_u(i, j) = row.bu(j);
       s.rows.push_back(row.info);
       s.rows.back().soft = row.slack >= 0;
     }
@@ -372,9 +378,9 @@ class ConstraintBuilder {
     s.b_eq0.resize(re);
     s.B_eq_x.resize(re, n);
     for (Index i = 0; i < re; ++i) {
-      s.A_eq.row(i).head(nU) = eq_a_[std::size_t(i)].transpose();
+      for (Index j = 0; j < nU; ++j) s.A_eq(i, j) = eq_a_[std::size_t(i)](j);
       s.b_eq0(i) = eq_b0_[std::size_t(i)];
-      s.B_eq_x.row(i) = eq_bx_[std::size_t(i)].transpose();
+      for (Index j = 0; j < n; ++j) s.B_eq_x(i, j) = eq_bx_[std::size_t(i)](j);
     }
     s.slack_l1 = Eigen::Map<const VectorX<Scalar>>(slack_l1_.data(), ns);
     s.slack_l2 = Eigen::Map<const VectorX<Scalar>>(slack_l2_.data(), ns);

@@ -185,7 +185,8 @@ class Controller {
     const Index m = model_.inputs(), nU = cons_.decision_size;
     const bool ok_size = x.size() == model_.states() &&
                          (r.size() == model_.outputs() || r.size() == pred_.Np * model_.outputs());
-    if (!ok_size || !x.allFinite() || !r.allFinite()) return fallback(QpStatus::invalid_input);
+    if (!ok_size || !detail::all_finite(x) || !detail::all_finite(r))
+      return fallback(QpStatus::invalid_input);
     // The data of the QP through the raw kernels (plain loops at small sizes, P1): x and r are
     // copied once so that any expression type is read as contiguous storage.
     const Index nx = model_.states(), nr = r.size();
@@ -196,7 +197,7 @@ class Controller {
                  false);
     const Matrix& Fr = nr == model_.outputs() ? F_r_target_ : cost_.F_r;
     detail::gemv(nU, nr, Fr.data(), Fr.rows(), rk_.data(), f_.data(), Scalar(1), true);
-    if (!f_.head(nU).allFinite()) return fallback(QpStatus::invalid_input);  // overflowed
+    if (!detail::all_finite(f_.head(nU))) return fallback(QpStatus::invalid_input);  // overflowed
     // b = b0 + B_x x + B_u u[k−1], b_eq = b_eq0 + B_eq_x x.
     cons_.rhs_into(xk_.data(), u_prev_.data(), b_.data());
     if (beq_.size() > 0) cons_.eq_rhs_into(xk_.data(), beq_.data());
@@ -205,7 +206,7 @@ class Controller {
     const bool usable = status_ == QpStatus::optimal ||
                         (status_ == QpStatus::max_iterations &&
                          detail::usable_at_budget<Solver>::value && !detail::diverged(solver_));
-    if (!usable || !solver_.solution().allFinite())
+    if (!usable || !detail::all_finite(solver_.solution()))
       return fallback(status_ == QpStatus::optimal ? QpStatus::invalid_input : status_);
     U_ = solver_.solution().head(nU);
     slack_ = solver_.solution().tail(cons_.slacks());
@@ -228,8 +229,10 @@ class Controller {
   /// Computed on the first call after a step (a step does not pay for it); allocation-free.
   const Vector& predicted_outputs() const {
     if (!Y_valid_) {
-      Y_.noalias() = pred_.W * x_last_;
-      Y_.noalias() += pred_.Z * U_;
+      const Index rows = pred_.W.rows();  // the raw kernels: see step()
+      detail::gemv(rows, pred_.W.cols(), pred_.W.data(), rows, x_last_.data(), Y_.data(), Scalar(1),
+                   false);
+      detail::gemv(rows, U_.size(), pred_.Z.data(), rows, U_.data(), Y_.data(), Scalar(1), true);
       Y_valid_ = true;
     }
     return Y_;
@@ -319,7 +322,7 @@ class Controller {
     const Index m = model_.inputs(), p = model_.outputs(), Np = pred_.Np, Nu = pred_.Nu;
     const Index nU = cons_.decision_size, ns = cons_.slacks();
     if (Q.rows() != p || Q.cols() != p || R.rows() != m || R.cols() != m) return false;
-    if (!Q.allFinite() || !R.allFinite()) return false;
+    if (!detail::all_finite(Q) || !detail::all_finite(R)) return false;
     ws_Q_ = Q;
     ws_R_ = R;
     if (!weight_ok(ws_Q_, ws_Qc_, false) || !weight_ok(ws_R_, ws_Rc_, !semidefinite_R_))
@@ -397,7 +400,8 @@ class Controller {
     if (Phi.rows() != n || Phi.cols() != n || Gamma.rows() != n || Gamma.cols() != m ||
         C.rows() != p || C.cols() != n)
       return false;
-    if (!Phi.allFinite() || !Gamma.allFinite() || !C.allFinite()) return false;
+    if (!detail::all_finite(Phi) || !detail::all_finite(Gamma) || !detail::all_finite(C))
+      return false;
     mu_Phi_ = Phi;
     mu_Gamma_ = Gamma;
     mu_C_ = C;
@@ -547,16 +551,17 @@ class Controller {
       for (Index i = 0; i + m < nU; ++i) plan_(i) = plan_(i + m);
     }
     if (decision_ == DecisionVariable::increment) plan_.tail(m).setZero();
-    if (!plan_.allFinite()) plan_.setZero();
+    if (!detail::all_finite(plan_)) plan_.setZero();
     U_ = plan_;
     // Candidate input u and its increment from u[k−1].
-    if (policy_ == FallbackPolicy::shifted_plan) {
-      u_ = U_.head(m);
-      if (decision_ == DecisionVariable::increment) u_ += u_prev_;
-    } else if (policy_ == FallbackPolicy::hold_input) {
-      u_ = u_prev_;
-    } else {
-      u_.setZero();
+    const bool inc = decision_ == DecisionVariable::increment;
+    for (Index c = 0; c < m; ++c) {  // entry by entry: see apply_first_block
+      if (policy_ == FallbackPolicy::shifted_plan)
+        u_(c) = inc ? U_(c) + u_prev_(c) : U_(c);
+      else if (policy_ == FallbackPolicy::hold_input)
+        u_(c) = u_prev_(c);
+      else
+        u_(c) = Scalar(0);
     }
     for (Index c = 0; c < m; ++c) {
       Scalar v = u_(c);
@@ -565,13 +570,11 @@ class Controller {
       v = std::min(std::max(v, u_lo_(c)), u_hi_(c));
       u_(c) = std::isfinite(v) ? v : Scalar(0);
     }
-    du_ = u_ - u_prev_;
     // Keep the stored plan consistent with what is applied.
-    if (decision_ == DecisionVariable::increment)
-      U_.head(m) = du_;
-    else
-      U_.head(m) = u_;
-    plan_.head(m) = U_.head(m);
+    for (Index c = 0; c < m; ++c) {
+      du_(c) = u_(c) - u_prev_(c);
+      plan_(c) = U_(c) = inc ? du_(c) : u_(c);
+    }
     active_.setZero();
     status_ = why;
     u_prev_ = u_;
@@ -584,7 +587,7 @@ class Controller {
   static bool weight_ok(const Matrix& W, Matrix& c, bool definite) {
     const Index k = W.rows();
     if (k == 0) return true;
-    const Scalar scale = std::max(Scalar(1), W.cwiseAbs().maxCoeff());
+    const Scalar scale = std::max(Scalar(1), detail::max_abs(W));
     const Scalar eps = Eigen::NumTraits<Scalar>::epsilon();
     if (!detail::is_symmetric(W)) return false;
     const Scalar tau = definite ? Scalar(0) : Scalar(10) * Scalar(k) * eps * scale;
@@ -674,7 +677,7 @@ class Controller {
       if (!std::isfinite(cons_.b0(i))) continue;  // a switched-off row
       if (!(std::abs(b_(i)) <= b_limit_)) return false;
     }
-    return beq_.allFinite();
+    return detail::all_finite(beq_);
   }
 
   // Applies the first block of U. The applied input is kept inside the hard first-step input
@@ -682,12 +685,10 @@ class Controller {
   // budget iterate): the plan's first block is then replaced by what is applied.
   void apply_first_block(Index m) {
     fallback_ = false;
-    if (decision_ == DecisionVariable::increment) {
-      du_ = U_.head(m);
-      u_ = u_prev_ + du_;
-    } else {
-      u_ = U_.head(m);
-    }
+    // Entry by entry (m is small; block expressions of the fixed-size input vectors would cost
+    // every user TU their own instantiations).
+    const bool inc = decision_ == DecisionVariable::increment;
+    for (Index c = 0; c < m; ++c) u_(c) = inc ? u_prev_(c) + U_(c) : U_(c);
     bool clipped = false;
     for (Index c = 0; c < m; ++c) {
       Scalar v = u_(c);
@@ -698,10 +699,9 @@ class Controller {
         clipped = true;
       }
     }
-    du_ = u_ - u_prev_;
-    if (clipped) {
-      U_.head(m) = decision_ == DecisionVariable::increment ? du_ : u_;
-      plan_.head(m) = U_.head(m);
+    for (Index c = 0; c < m; ++c) {
+      du_(c) = u_(c) - u_prev_(c);
+      if (clipped) plan_(c) = U_(c) = inc ? du_(c) : u_(c);
     }
     u_prev_ = u_;
   }

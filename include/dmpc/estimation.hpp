@@ -160,13 +160,13 @@ class EstimatorCore : public StateEstimator<Scalar> {
   /// Step-time check of u: size_mismatch, non_finite_input or ok (no allocation).
   ObserverStatus check_input(const Eigen::Ref<const VectorX<Scalar>>& u) const {
     if (u.size() != u_op_.size()) return ObserverStatus::size_mismatch;
-    if (!u.allFinite()) return ObserverStatus::non_finite_input;
+    if (!detail::all_finite(u)) return ObserverStatus::non_finite_input;
     return ObserverStatus::ok;
   }
   /// Step-time check of y.
   ObserverStatus check_output(const Eigen::Ref<const VectorX<Scalar>>& y) const {
     if (y.size() != y_op_.size()) return ObserverStatus::size_mismatch;
-    if (!y.allFinite()) return ObserverStatus::non_finite_input;
+    if (!detail::all_finite(y)) return ObserverStatus::non_finite_input;
     return ObserverStatus::ok;
   }
   /// Set-up check of a vector argument (throws).
@@ -176,7 +176,7 @@ class EstimatorCore : public StateEstimator<Scalar> {
     // moves the operating point between steps).
     if (v.size() != size)
       require(false, cat(thing_, ": ", name, ": wrong size: expected ", size, ", got ", v.size()));
-    if (!v.allFinite()) check_finite(v, thing_ + ": " + name);
+    if (!detail::all_finite(v)) check_finite(v, thing_ + ": " + name);
   }
   /// What a derived estimator restarts besides x̂ and the innovation.
   virtual void on_reset() {}
@@ -737,7 +737,8 @@ class MeasuredState : public detail::EstimatorCore<Scalar> {
                     Eigen::Ref<const MatrixX<Scalar>> C) override {
     const Index n = this->states(), m = this->inputs();
     return Phi.rows() == n && Phi.cols() == n && Gamma.rows() == n && Gamma.cols() == m &&
-           C.rows() == n && C.cols() == n && Phi.allFinite() && Gamma.allFinite() && C.allFinite();
+           C.rows() == n && C.cols() == n && detail::all_finite(Phi) && detail::all_finite(Gamma) &&
+           detail::all_finite(C);
   }
   /// True (see update_model()).
   bool accepts_model_updates() const override { return true; }

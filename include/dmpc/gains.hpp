@@ -148,11 +148,12 @@ void check_condensed_hessian(bool factored, const MatrixX<Scalar>& L, const Matr
                                  "R is too small relative to Z'QZ; increase R or "
                                  "rescale the inputs and outputs") {
   const Index n = H.rows();
-  require(H.allFinite(), cat(who, ": H = R + Z'QZ (eq. (11)) overflows (non-finite entries): ",
-                             "Z'QZ exceeds the floating-point range (an unstable plant over a long "
-                             "horizon, or Q and the units badly scaled); shorten Np or rescale"));
+  require(detail::all_finite(H),
+          cat(who, ": H = R + Z'QZ (eq. (11)) overflows (non-finite entries): ",
+              "Z'QZ exceeds the floating-point range (an unstable plant over a long "
+              "horizon, or Q and the units badly scaled); shorten Np or rescale"));
   const Scalar eps = Eigen::NumTraits<Scalar>::epsilon();
-  const Scalar hmax = n > 0 ? H.diagonal().cwiseAbs().maxCoeff() : Scalar(0);
+  const Scalar hmax = n > 0 ? detail::max_abs(H.diagonal()) : Scalar(0);
   const Scalar lmin = factored && n > 0 ? L.diagonal().minCoeff() : Scalar(0);
   if (factored && lmin > Scalar(0) && lmin * lmin > Scalar(n) * eps * hmax) return;
   require(false, cat(who, ": H = R + Z'QZ (eq. (11)) is ",
@@ -319,7 +320,7 @@ class UnconstrainedMpc {
     const Index p = model_.outputs();
     if (x.rows() != model_.states() || x.cols() != 1 || r.cols() != 1) return false;
     if (r.rows() != p && r.rows() != pred_.Np * p) return false;
-    return x.allFinite() && r.allFinite();
+    return detail::all_finite(x) && detail::all_finite(r);
   }
 
   template <typename DRef>

@@ -22,7 +22,8 @@ bool assign_model_matrices(TPhi& Phi, TGamma& Gamma, TC& C, const Eigen::MatrixB
   if (nPhi.rows() != Phi.rows() || nPhi.cols() != Phi.cols() || nGamma.rows() != Gamma.rows() ||
       nGamma.cols() != Gamma.cols() || nC.rows() != C.rows() || nC.cols() != C.cols())
     return false;
-  if (!nPhi.allFinite() || !nGamma.allFinite() || !nC.allFinite()) return false;
+  if (!detail::all_finite(nPhi) || !detail::all_finite(nGamma) || !detail::all_finite(nC))
+    return false;
   Phi = nPhi;
   Gamma = nGamma;
   C = nC;

@@ -150,8 +150,9 @@ EvalResult evaluate_nlp(const Nlp<Scalar>& nlp, const VectorX<Scalar>& x, bool w
       e.Dg.rows() != nlp.p || e.Dg.cols() != nlp.n || e.Dh.rows() != nlp.q || e.Dh.cols() != nlp.n)
     return EvalResult::wrong_size;
   using std::isfinite;
-  const bool finite = isfinite(e.f) && e.grad.allFinite() && e.g.allFinite() && e.Dg.allFinite() &&
-                      e.h.allFinite() && e.Dh.allFinite();
+  const bool finite = isfinite(e.f) && detail::all_finite(e.grad) && detail::all_finite(e.g) &&
+                      detail::all_finite(e.Dg) && detail::all_finite(e.h) &&
+                      detail::all_finite(e.Dh);
   return finite ? EvalResult::ok : EvalResult::non_finite;
 }
 
@@ -337,7 +338,8 @@ FirstOrderLagrangianResult<Scalar> first_order_lagrangian(
     res.x = next_x;
     res.iterations = i;
     if (settings.observer) settings.observer(i, res.x, res.mu, res.lambda);
-    if (!res.x.allFinite() || !res.mu.allFinite() || !res.lambda.allFinite()) {
+    if (!detail::all_finite(res.x) || !detail::all_finite(res.mu) ||
+        !detail::all_finite(res.lambda)) {
       res.status = LagrangianStatus::non_finite;
       return res;
     }
@@ -504,7 +506,7 @@ class SqpSolver {
     penalty_ = Scalar(0);
     kkt_ = KktResiduals<Scalar>{};
     kkt_.stationarity = kkt_.primal_infeasibility = std::numeric_limits<Scalar>::infinity();
-    if (x0.rows() != nlp_.n || x0.cols() != 1 || !x0.allFinite())
+    if (x0.rows() != nlp_.n || x0.cols() != 1 || !detail::all_finite(x0))
       return status_ = NlpStatus::invalid_input;
     try {
       return status_ = run(x0);
@@ -660,7 +662,7 @@ class SqpSolver {
     const Eigen::CompleteOrthogonalDecomposition<Matrix> cod(J);
     if (cod.rank() < na) return false;
     dc = cod.solve(-c);
-    return dc.allFinite();
+    return detail::all_finite(dc);
   }
 
   Scalar max_abs_multiplier(const Step& st) const {
@@ -676,8 +678,8 @@ class SqpSolver {
     g = nlp_.p > 0 ? nlp_.g(x) : Vector(0);
     h = nlp_.q > 0 ? nlp_.h(x) : Vector(0);
     using std::isfinite;
-    return g.size() == nlp_.p && h.size() == nlp_.q && isfinite(f) && g.allFinite() &&
-           h.allFinite();
+    return g.size() == nlp_.p && h.size() == nlp_.q && isfinite(f) && detail::all_finite(g) &&
+           detail::all_finite(h);
   }
 
   void report(const Vector& x, const Eval& e, const Vector& mu, const Vector& lambda) {
@@ -710,7 +712,8 @@ class SqpSolver {
     for (int k = 0; k < settings_.max_iterations; ++k) {
       iterations_ = k + 1;
       Matrix Hk = exact ? Matrix(nlp_.hessian(x, mu, lambda)) : B;
-      if (Hk.rows() != n || Hk.cols() != n || !Hk.allFinite()) return NlpStatus::invalid_input;
+      if (Hk.rows() != n || Hk.cols() != n || !detail::all_finite(Hk))
+        return NlpStatus::invalid_input;
       if (!make_positive_definite(Hk)) return NlpStatus::qp_failed;
 
       const Scalar theta = detail::violation(e.g, e.h);

@@ -193,7 +193,7 @@ class ObserverCore {
   ObserverStatus load(const Eigen::MatrixBase<DU>& u, const Eigen::MatrixBase<DY>& y) {
     if (u.rows() != ue_.size() || u.cols() != 1 || y.rows() != ye_.size() || y.cols() != 1)
       return ObserverStatus::size_mismatch;
-    if (!u.allFinite() || !y.allFinite()) return ObserverStatus::non_finite_input;
+    if (!detail::all_finite(u) || !detail::all_finite(y)) return ObserverStatus::non_finite_input;
     du_ = u - ue_;
     dy_ = y - ye_;
     return ObserverStatus::ok;

@@ -125,10 +125,10 @@ Prediction<Scalar, N> predict_map(const DiscreteModel<Scalar, N, M, P>& model,
   detail::predict_map_impl<Scalar>(detail::dynamic_copy(model.Phi()),
                                    detail::dynamic_copy(model.Gamma()), detail::dynamic_copy(c_out),
                                    Np, Nu, W, pr.Z);
-  if (!W.allFinite() || !pr.Z.allFinite()) {
+  if (!detail::all_finite(W) || !detail::all_finite(pr.Z)) {
     Index i = 0;  // first step whose block overflows
-    while (i + 1 < Np && W.middleRows(i * q, q).allFinite() &&
-           pr.Z.middleRows(i * q, q).allFinite())
+    while (i + 1 < Np && detail::all_finite(W.middleRows(i * q, q)) &&
+           detail::all_finite(pr.Z.middleRows(i * q, q)))
       ++i;
     detail::require(false, detail::cat("prediction: W and Z (eqs. (5)-(9)) overflow: c Phi^i is "
                                        "beyond the floating-point range from step i = ",

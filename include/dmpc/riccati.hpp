@@ -279,7 +279,7 @@ RiccatiEvaluation<Scalar> riccati_evaluate(const MatrixX<Scalar>& A, const Matri
   ev.Acl = A - multiply(B, ev.K);
   const Scalar scale = Q.norm() + P.norm() + AtPA.norm() + TtK.norm();
   ev.residual = ev.Res.norm() / (scale > Scalar(0) ? scale : Scalar(1));
-  ev.ok = std::isfinite(static_cast<double>(ev.residual)) && ev.Acl.allFinite();
+  ev.ok = std::isfinite(static_cast<double>(ev.residual)) && detail::all_finite(ev.Acl);
   return ev;
 }
 
@@ -293,7 +293,7 @@ bool stein_solve(const MatrixX<Scalar>& F, const MatrixX<Scalar>& W, MatrixX<Sca
   for (int it = 0; it < 64; ++it) {
     const MatrixX<Scalar> inc = multiply(multiply(transposed(Fk), X), Fk);
     X += inc;
-    if (!X.allFinite()) return false;
+    if (!detail::all_finite(X)) return false;
     if (inc.norm() <= eps * X.norm()) {
       symmetrise_in_place(X);
       return true;
@@ -329,7 +329,7 @@ bool structured_doubling(MatrixX<Scalar> Ak, MatrixX<Scalar> Gk, MatrixX<Scalar>
     Ak = multiply(Ak, WA);
     symmetrise_in_place(Gn);
     symmetrise_in_place(Hn);
-    if (!Hn.allFinite() || !Gn.allFinite() || !Ak.allFinite()) {
+    if (!detail::all_finite(Hn) || !detail::all_finite(Gn) || !detail::all_finite(Ak)) {
       why = cat("the doubling iteration overflowed at step ", k + 1);
       return false;
     }

@@ -571,8 +571,9 @@ class TrackingMpc {
         C.rows() != p_ || C.cols() != n_ || x_op.size() != n_ || u_op.size() != m_ ||
         y_op.size() != p_ || f_op.size() != n_)
       return false;
-    if (!Phi.allFinite() || !Gamma.allFinite() || !C.allFinite() || !x_op.allFinite() ||
-        !u_op.allFinite() || !y_op.allFinite() || !f_op.allFinite())
+    if (!detail::all_finite(Phi) || !detail::all_finite(Gamma) || !detail::all_finite(C) ||
+        !detail::all_finite(x_op) || !detail::all_finite(u_op) || !detail::all_finite(y_op) ||
+        !detail::all_finite(f_op))
       return false;
     mu_Phi_ = Phi;
     mu_Gamma_ = Gamma;
@@ -1121,9 +1122,9 @@ class TrackingMpc {
   template <typename DY, typename DR, typename DV>
   QpStatus step_impl(const Eigen::MatrixBase<DY>& y, const Eigen::MatrixBase<DR>& r,
                      const Eigen::MatrixBase<DV>& v) {
-    const bool r_ok = (r.size() == p_ || r.size() == Np_ * p_) && r.allFinite();
+    const bool r_ok = (r.size() == p_ || r.size() == Np_ * p_) && detail::all_finite(r);
     const bool v_ok = nv_ == 0 ? v.size() == v_last_.size()
-                               : (v.size() == nv_ || v.size() == nw_) && v.allFinite();
+                               : (v.size() == nv_ || v.size() == nw_) && detail::all_finite(v);
     // Measured disturbances over the horizon (held when given for one step).
     if (v_ok && nv_ > 0) {
       for (Index j = 0; j < nw_ / nv_; ++j) {
@@ -1218,7 +1219,7 @@ class TrackingMpc {
       }
     }
     target_status_ = st;
-    if (st == TargetStatus::failed || !v_.allFinite()) {
+    if (st == TargetStatus::failed || !detail::all_finite(v_)) {
       target_status_ = TargetStatus::failed;
       return;  // keep the previous target
     }

@@ -33,7 +33,7 @@ void check_weight_impl(const MatrixX<Scalar>& W, Index block, Index count, const
               full, " (stacked), got ", W.rows(), "x", W.cols()));
   check_symmetric(W, name);
   const Scalar lmin = smallest_eigenvalue(W);
-  const Scalar scale = std::max(Scalar(1), W.cwiseAbs().maxCoeff());
+  const Scalar scale = std::max(Scalar(1), max_abs(W));
   const Scalar tol = Scalar(W.rows()) * Eigen::NumTraits<Scalar>::epsilon() * scale;
   if (positive_definite)
     require(lmin > tol, cat(name, ": not positive definite (smallest eigenvalue ", lmin, ")"));

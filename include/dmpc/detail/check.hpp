@@ -13,6 +13,31 @@
 namespace dmpc {
 namespace detail {
 
+/// \brief Whether every coefficient of M is finite (no NaN, no Inf), by a plain loop.
+///
+/// Used instead of Eigen's `allFinite()`, which forms M − M, wraps it as an array and compares it
+/// with itself: three expression types for every argument type, each a full DenseBase /
+/// MatrixBase instantiation in every user translation unit (docs/performance.md, "Compile cost").
+template <typename Derived>
+bool all_finite(const Eigen::DenseBase<Derived>& M) {
+  using std::isfinite;
+  for (Eigen::Index j = 0; j < M.cols(); ++j)
+    for (Eigen::Index i = 0; i < M.rows(); ++i)
+      if (!isfinite(M.coeff(i, j))) return false;
+  return true;
+}
+
+/// max_ij |M_ij| (0 for an empty matrix), by a plain loop (see all_finite; NaN entries are
+/// skipped, as Eigen's cwiseAbs().maxCoeff() may skip them).
+template <typename Derived>
+typename Derived::Scalar max_abs(const Eigen::DenseBase<Derived>& M) {
+  using std::abs;
+  typename Derived::Scalar best(0);
+  for (Eigen::Index j = 0; j < M.cols(); ++j)
+    for (Eigen::Index i = 0; i < M.rows(); ++i) best = std::max(best, abs(M.coeff(i, j)));
+  return best;
+}
+
 /// Throws std::invalid_argument("dmpc: <what>") unless `ok`.
 inline void require(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument("dmpc: " + what);
@@ -78,7 +103,7 @@ Scalar symmetry_tolerance() {
 template <typename Derived>
 bool is_symmetric(const Eigen::MatrixBase<Derived>& M) {
   using Scalar = typename Derived::Scalar;
-  const Scalar tol = symmetry_tolerance<Scalar>() * std::max(Scalar(1), M.cwiseAbs().maxCoeff());
+  const Scalar tol = symmetry_tolerance<Scalar>() * std::max(Scalar(1), max_abs(M));
   for (Eigen::Index j = 0; j < M.cols(); ++j)
     for (Eigen::Index i = j + 1; i < M.rows(); ++i)
       if (!(std::abs(M(i, j) - M(j, i)) <= tol)) return false;
@@ -91,8 +116,11 @@ void check_symmetric(const Eigen::MatrixBase<Derived>& M, const std::string& nam
   using Scalar = typename Derived::Scalar;
   check_square(M, name);
   check_finite(M, name);
-  const Scalar scale = std::max(Scalar(1), M.cwiseAbs().maxCoeff());
-  const Scalar asym = (M - M.transpose()).cwiseAbs().maxCoeff();
+  using std::abs;
+  const Scalar scale = std::max(Scalar(1), max_abs(M));
+  Scalar asym(0);  // max |M - M'| (loops: see all_finite)
+  for (Eigen::Index j = 0; j < M.cols(); ++j)
+    for (Eigen::Index i = j + 1; i < M.rows(); ++i) asym = std::max(asym, abs(M(i, j) - M(j, i)));
   if (!(asym <= symmetry_tolerance<Scalar>() * scale)) {
     // name may carry a prefix ("DualActiveSetSolver: H"): the formula names the matrix only.
     const std::size_t colon = name.rfind(": ");

@@ -73,7 +73,8 @@ constexpr Index kSmallGemv = 64;
 template <typename Scalar>
 void gemv(Index rows, Index cols, const Scalar* A, Index lda, const Scalar* x, Scalar* y,
           Scalar alpha, bool add) {
-  if (rows * cols <= kSmallGemv) {  // plain loops: Eigen's GEMV setup costs more than the work
+  const bool unit = alpha == Scalar(1) || alpha == Scalar(-1);
+  if (rows * cols <= kSmallGemv || !unit) {  // plain loops: Eigen's GEMV setup costs more here
     if (!add)
       for (Index i = 0; i < rows; ++i) y[i] = Scalar(0);
     for (Index j = 0; j < cols; ++j) {
@@ -83,17 +84,23 @@ void gemv(Index rows, Index cols, const Scalar* A, Index lda, const Scalar* x, S
     }
     return;
   }
+  // Eigen's GEMV for alpha = ±1 only: a scalar factor would instantiate its scaled-operand
+  // expression types in every user TU (the callers with another alpha are small and build-time).
   Eigen::Map<VectorX<Scalar>> ym(y, rows);
   if (!add) ym.setZero();
   const Eigen::Map<const MatrixX<Scalar>, 0, Eigen::OuterStride<>> Am(A, rows, cols,
                                                                       Eigen::OuterStride<>(lda));
-  ym.noalias() += alpha * (Am * Eigen::Map<const VectorX<Scalar>>(x, cols));
+  const Eigen::Map<const VectorX<Scalar>> xm(x, cols);
+  if (alpha == Scalar(1))
+    ym.noalias() += Am * xm;
+  else
+    ym.noalias() -= Am * xm;
 }
 /// y ← (add ? y : 0) + alpha · A' x for the rows × cols column-major A (y has cols entries).
 template <typename Scalar>
 void gemv_t(Index rows, Index cols, const Scalar* A, Index lda, const Scalar* x, Scalar* y,
             Scalar alpha, bool add) {
-  if (rows * cols <= kSmallGemv) {  // plain loops (see gemv)
+  if (rows * cols <= kSmallGemv || !(alpha == Scalar(1) || alpha == Scalar(-1))) {  // see gemv
     for (Index j = 0; j < cols; ++j) {
       const Scalar* a = A + j * lda;
       Scalar v = Scalar(0);
@@ -106,7 +113,11 @@ void gemv_t(Index rows, Index cols, const Scalar* A, Index lda, const Scalar* x,
   if (!add) ym.setZero();
   const Eigen::Map<const MatrixX<Scalar>, 0, Eigen::OuterStride<>> Am(A, rows, cols,
                                                                       Eigen::OuterStride<>(lda));
-  ym.noalias() += alpha * (Am.transpose() * Eigen::Map<const VectorX<Scalar>>(x, rows));
+  const Eigen::Map<const VectorX<Scalar>> xm(x, rows);
+  if (alpha == Scalar(1))
+    ym.noalias() += Am.transpose() * xm;
+  else
+    ym.noalias() -= Am.transpose() * xm;
 }
 /// a'b for n contiguous entries.
 template <typename Scalar>
@@ -119,6 +130,15 @@ template <typename Scalar>
 void axpy(Index n, Scalar alpha, const Scalar* x, Scalar* y) {
   if (n <= 0) return;
   Eigen::Map<VectorX<Scalar>>(y, n) += alpha * Eigen::Map<const VectorX<Scalar>>(x, n);
+}
+/// ‖M(i, :)‖₂ by a loop (build-time row scales; Eigen's row().norm() instantiates its own
+/// expression types for every matrix type).
+template <typename Derived>
+typename Derived::Scalar row_norm(const Eigen::DenseBase<Derived>& M, Index i) {
+  typename Derived::Scalar s(0);
+  for (Index j = 0; j < M.cols(); ++j) s += M.coeff(i, j) * M.coeff(i, j);
+  using std::sqrt;
+  return sqrt(s);
 }
 /// \}
 
@@ -153,9 +173,10 @@ bool cholesky_in_place(MatrixX<Scalar>& A) {
     if (!(d > Scalar(0))) return false;
     d = std::sqrt(d);
     A(j, j) = d;
-    const Index len = n - j - 1;
-    for (Index k = 0; k < j; ++k) A.col(j).tail(len) -= A(j, k) * A.col(k).tail(len);
-    A.col(j).tail(len) /= d;
+    const Index len = n - j - 1;  // column j below the diagonal, through the raw kernels
+    Scalar* below = A.data() + j * n + j + 1;
+    for (Index k = 0; k < j; ++k) axpy(len, -A(j, k), A.data() + k * n + j + 1, below);
+    for (Index i = 0; i < len; ++i) below[i] /= d;
   }
   return true;
 }
@@ -168,7 +189,7 @@ void solve_lower_in_place(const MatrixX<Scalar>& L, MatrixX<Scalar>& B) {
     for (Index j = 0; j < n; ++j) {
       B(j, c) /= L(j, j);
       const Index len = n - j - 1;
-      B.col(c).tail(len) -= B(j, c) * L.col(j).tail(len);
+      axpy(len, -B(j, c), L.data() + j * n + j + 1, B.data() + c * B.rows() + j + 1);
     }
 }
 
@@ -179,7 +200,8 @@ void solve_lower_transpose_in_place(const MatrixX<Scalar>& L, MatrixX<Scalar>& B
   for (Index c = 0; c < B.cols(); ++c)
     for (Index j = n - 1; j >= 0; --j) {
       const Index len = n - j - 1;
-      B(j, c) = (B(j, c) - L.col(j).tail(len).dot(B.col(c).tail(len))) / L(j, j);
+      const Scalar s = dot(L.data() + j * n + j + 1, B.data() + c * B.rows() + j + 1, len);
+      B(j, c) = (B(j, c) - s) / L(j, j);
     }
 }
 
@@ -494,14 +516,14 @@ template <typename Scalar>
 Index row_rank(MatrixX<Scalar> A, Scalar threshold) {
   const Index q = A.rows(), nc = A.cols();
   Scalar amax = 0;
-  for (Index i = 0; i < q; ++i) amax = std::max(amax, A.row(i).norm());
+  for (Index i = 0; i < q; ++i) amax = std::max(amax, row_norm(A, i));
   if (q == 0 || !(amax > Scalar(0))) return 0;
   Index rank = 0;
   for (; rank < q; ++rank) {
     Index best = rank;
     Scalar bn = -1;
     for (Index i = rank; i < q; ++i) {
-      const Scalar ni = A.row(i).norm();
+      const Scalar ni = row_norm(A, i);
       if (ni > bn) {
         bn = ni;
         best = i;

@@ -395,7 +395,8 @@ class DualActiveSetSolver {
   bool update_problem(const Eigen::Ref<const Matrix>& H, const Eigen::Ref<const Matrix>& A,
                       const Eigen::Ref<const Matrix>& A_eq) {
     if (A.rows() != m_ || A.cols() != n_ || A_eq.rows() != me_ || A_eq.cols() != n_) return false;
-    if (H.rows() != n_ || H.cols() != n_ || !H.allFinite() || !A.allFinite() || !A_eq.allFinite())
+    if (H.rows() != n_ || H.cols() != n_ || !detail::all_finite(H) || !detail::all_finite(A) ||
+        !detail::all_finite(A_eq))
       return false;
     if (!detail::is_symmetric(H)) return false;
     if (!same_structure(A)) return false;
@@ -406,9 +407,9 @@ class DualActiveSetSolver {
     }
     H_ = H;
     Aeq_ = A_eq;
-    for (Eigen::Index i = 0; i < me_; ++i) eq_nrm_(i) = A_eq.row(i).norm();
+    for (Eigen::Index i = 0; i < me_; ++i) eq_nrm_(i) = detail::row_norm(A_eq, i);
     for (Eigen::Index i = 0; i < m_; ++i) {
-      const Scalar nrm = A.row(i).norm();
+      const Scalar nrm = detail::row_norm(A, i);
       nrm_(i) = nrm;
       inv_norm_(i) = nrm > Scalar(0) ? Scalar(1) / nrm : Scalar(1);
       const Eigen::Index r = ref_[static_cast<std::size_t>(i)];
@@ -428,7 +429,7 @@ class DualActiveSetSolver {
   /// (refactored) on a wrong size, a non-finite or non-symmetric entry, or an H that is not
   /// numerically positive definite.
   bool update_hessian(const Eigen::Ref<const Matrix>& H) {
-    if (H.rows() != n_ || H.cols() != n_ || !H.allFinite()) return false;
+    if (H.rows() != n_ || H.cols() != n_ || !detail::all_finite(H)) return false;
     if (!detail::is_symmetric(H)) return false;
     for (Eigen::Index k = qe_; k < q_; ++k) is_active_[static_cast<std::size_t>(active_(k))] = 0;
     if (!factor(H)) {
@@ -481,9 +482,9 @@ class DualActiveSetSolver {
     if (A.rows() > 0) detail::check_size(A, -1, n_, who + "A");
     // check_finite formats its message per entry; call it only to report a fault (P3's A has
     // 81000 entries: this keeps construction from being dominated by string formatting).
-    if (!A.allFinite()) detail::check_finite(A, who + "A");
+    if (!detail::all_finite(A)) detail::check_finite(A, who + "A");
     if (A_eq.rows() > 0) detail::check_size(A_eq, -1, n_, who + "A_eq");
-    if (!A_eq.allFinite()) detail::check_finite(A_eq, who + "A_eq");
+    if (!detail::all_finite(A_eq)) detail::check_finite(A_eq, who + "A_eq");
     detail::require(
         settings.max_iterations >= 1,
         detail::cat(who, "settings.max_iterations: must be >= 1, got ", settings.max_iterations));
@@ -525,7 +526,7 @@ class DualActiveSetSolver {
     y_.setZero(m_);
     yeq_.setZero(me_);
     eq_nrm_.resize(me_);
-    for (Eigen::Index i = 0; i < me_; ++i) eq_nrm_(i) = A_eq.row(i).norm();
+    for (Eigen::Index i = 0; i < me_; ++i) eq_nrm_(i) = detail::row_norm(A_eq, i);
     cand_.setZero(m_);
     b_.setZero(m_);
     bw_.setZero(m_);
@@ -551,7 +552,7 @@ class DualActiveSetSolver {
   bool factor(const Eigen::Ref<const Matrix>& H) { return factor(H, Aeq_); }
   bool factor(const Eigen::Ref<const Matrix>& H, const Eigen::Ref<const Matrix>& A_eq) {
     R_ = H;
-    const Scalar hmax = H.diagonal().cwiseAbs().maxCoeff();
+    const Scalar hmax = detail::max_abs(H.diagonal());
     bool pd = detail::cholesky_in_place(R_);
     if (pd) {
       const Scalar lmin = R_.diagonal().minCoeff();
@@ -818,6 +819,13 @@ class DualActiveSetSolver {
   // Stores the rows of A compactly: a row with one nonzero is a bound coef * e_j; other rows
   // are kept once per direction up to sign (MPC stacks [-G; G], eqs. (21), (23)), so A U costs
   // one product with the distinct directions.
+  // Whether row i of A equals s times row r (s = ±1), entry by entry (a loop: Eigen's row
+  // comparison instantiates two expression types per sign in every user TU).
+  static bool same_row(const Matrix& A, Eigen::Index i, Eigen::Index r, Scalar s) {
+    for (Eigen::Index j = 0; j < A.cols(); ++j)
+      if (!(A(i, j) == s * A(r, j))) return false;
+    return true;
+  }
   void compress_rows(const Matrix& A) {
     inv_norm_.resize(m_);
     nrm_.resize(m_);
@@ -863,12 +871,12 @@ class DualActiveSetSolver {
       const Eigen::Index i = keys[g].second;
       for (std::size_t dir = group; dir < rep_row.size(); ++dir) {
         const Eigen::Index r = rep_row[dir];
-        if (A.row(i) == A.row(r)) {
+        if (same_row(A, i, r, Scalar(1))) {
           ref_[static_cast<std::size_t>(i)] = static_cast<Eigen::Index>(dir);
           coef_(i) = 1;
           break;
         }
-        if (A.row(i) == -A.row(r)) {
+        if (same_row(A, i, r, Scalar(-1))) {
           ref_[static_cast<std::size_t>(i)] = static_cast<Eigen::Index>(dir);
           coef_(i) = -1;
           break;
@@ -883,14 +891,16 @@ class DualActiveSetSolver {
     k_ = static_cast<Eigen::Index>(rep_row.size());
     // Order the directions by their last nonzero column, so that column j of D = Dt_' is zero
     // above row start_j: the lower block-triangular Z of eq. (9) costs about half a product.
+    // A stable counting sort on the last column (0 … n − 1).
     std::vector<Eigen::Index> last(rep_row.size(), 0), order(rep_row.size());
+    std::vector<std::size_t> first(static_cast<std::size_t>(n_) + 1, 0);
     for (std::size_t dir = 0; dir < rep_row.size(); ++dir) {
       last[dir] = lastc[static_cast<std::size_t>(rep_row[dir])];
-      order[dir] = static_cast<Eigen::Index>(dir);
+      ++first[static_cast<std::size_t>(last[dir]) + 1];
     }
-    std::stable_sort(order.begin(), order.end(), [&last](Eigen::Index a, Eigen::Index b) {
-      return last[static_cast<std::size_t>(a)] < last[static_cast<std::size_t>(b)];
-    });
+    for (std::size_t c = 1; c < first.size(); ++c) first[c] += first[c - 1];
+    for (std::size_t dir = 0; dir < rep_row.size(); ++dir)
+      order[first[static_cast<std::size_t>(last[dir])]++] = static_cast<Eigen::Index>(dir);
     std::vector<Eigen::Index> new_of_old(rep_row.size());
     for (std::size_t pos = 0; pos < order.size(); ++pos)
       new_of_old[static_cast<std::size_t>(order[pos])] = static_cast<Eigen::Index>(pos);
@@ -900,10 +910,12 @@ class DualActiveSetSolver {
     len_.resize(k_);
     for (Eigen::Index pos = 0; pos < k_; ++pos) {
       const std::size_t old = static_cast<std::size_t>(order[static_cast<std::size_t>(pos)]);
-      Dt_.col(pos) = A.row(rep_row[old]).transpose();
+      for (Eigen::Index j = 0; j < n_; ++j) Dt_(j, pos) = A(rep_row[old], j);
       len_(pos) = static_cast<int>(last[old] + 1);
     }
-    D_ = Dt_.transpose();
+    D_.resize(k_, n_);  // D = Dt_' (loops: see same_row)
+    for (Eigen::Index j = 0; j < n_; ++j)
+      for (Eigen::Index pos = 0; pos < k_; ++pos) D_(pos, j) = Dt_(j, pos);
     // Column j of D is zero above row start_(j) (directions are sorted by length).
     start_.resize(n_);
     Eigen::Index start = 0;
@@ -1180,7 +1192,9 @@ class DualActiveSetSolver {
   // H^{-1} f, which cancel when the optimum is U = 0, e.g. every input pinned at a zero limit):
   // without it a row 0 <= 0 at U ~ 1e-17 would need |a_i'U| <= ptol |a_i| |U|, which
   // refinement cannot reach (it only shrinks U, to 1e-48).
-  Scalar u_tolerance() const { return settings_.primal_tolerance * U_.norm() + f_floor_; }
+  Scalar u_tolerance() const {
+    return settings_.primal_tolerance * std::sqrt(detail::dot(U_.data(), U_.data(), n_)) + f_floor_;
+  }
 
   // Tolerance of inequality row i at a point with u_tolerance() = tu: ptol (|a_i| |U| + |b_i|) +
   // floor_, floor_ = 16 eps |b|inf + ptol rhs_scale_ (see DualActiveSetSettings). The same
@@ -1352,7 +1366,7 @@ class DualActiveSetSolver {
   }
 
   QpStatus finish(QpStatus st) {
-    if (!U_.allFinite() || !u_.head(q_).allFinite()) {  // overflow: nothing to keep
+    if (!detail::all_finite(U_) || !detail::all_finite(u_.head(q_))) {  // overflow: nothing to keep
       warm_valid_ = false;
       mu_.setZero();
       lambda_.setZero();

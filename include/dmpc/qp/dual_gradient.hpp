@@ -252,7 +252,7 @@ class DualGradientSolver {
     Ubar_ = zb_;
     mu_ = y_.head(m_).cwiseProduct(inv_scale_.head(m_));
     lambda_ = y_.tail(me_).cwiseProduct(inv_scale_.tail(me_));
-    warm_valid_ = y_.allFinite();
+    warm_valid_ = detail::all_finite(y_);
     if (!warm_valid_) y_.setZero();
     return status_ = result;
   }

@@ -204,8 +204,8 @@ class LagrangianSolver {
   QpStatus solve(const Eigen::Ref<const Vector>& f, const Eigen::Ref<const Vector>& b,
                  const Eigen::Ref<const Vector>& b_eq) {
     iterations_ = 0;
-    if (f.size() != n_ || b.size() != m_ || b_eq.size() != me_ || !f.allFinite() ||
-        !b_eq.allFinite() || b.hasNaN() || (m_ > 0 && b.minCoeff() == -inf()))
+    if (f.size() != n_ || b.size() != m_ || b_eq.size() != me_ || !detail::all_finite(f) ||
+        !detail::all_finite(b_eq) || b.hasNaN() || (m_ > 0 && b.minCoeff() == -inf()))
       return status_ = QpStatus::invalid_input;
     if (!settings_.warm_start && !start_set_) {
       U_.setZero();
@@ -240,7 +240,8 @@ class LagrangianSolver {
     kkt_rel_.primal_infeasibility = kkt_.primal_infeasibility / kkt_rel_.primal_infeasibility;
     kkt_rel_.dual_infeasibility = kkt_.dual_infeasibility / kkt_rel_.dual_infeasibility;
     kkt_rel_.complementarity = kkt_.complementarity / kkt_rel_.complementarity;
-    const bool finite = U_.allFinite() && mu_.allFinite() && lambda_.allFinite();
+    const bool finite =
+        detail::all_finite(U_) && detail::all_finite(mu_) && detail::all_finite(lambda_);
     if (!finite) {
       // Diverged (steps too large): report it and restart from zero next time.
       U_.setZero();

@@ -523,3 +523,50 @@ TEST(Controller, UpdateLimitsChangesTheDeclaredRowsOnlineAndRejectsBadValues) {
   ASSERT_EQ(inputs_only.step(x, r), dmpc::QpStatus::optimal);
   EXPECT_LT((mpc.sequence() - inputs_only.sequence()).cwiseAbs().maxCoeff(), 1e-9);
 }
+
+// Controller::step skips the columns of F_x, B_x and B_u after which all are zero. That must
+// give f and b exactly as the full products do, and must follow update_model: here the first
+// model's x2 reaches no output (W's, hence F_x's and the output rows' B_x column 2 is zero);
+// the second couples it, and the updated controller must act as one built on it.
+TEST(Controller, StepSkipsOnlyZeroColumnsAndFollowsUpdateModel) {
+  Eigen::Matrix2d Phi_a, Phi_b;
+  Phi_a << 0.9, 0.0, 0.0, 0.8;
+  Phi_b << 0.9, 0.3, 0.0, 0.8;
+  const Eigen::Vector2d Gamma(1.0, 0.0);
+  const Eigen::RowVector2d C(1.0, 0.0);
+  const dmpc::DiscreteModel<double, 2, 1, 1> ma(Phi_a, Gamma, C), mb(Phi_b, Gamma, C);
+  const auto build = [](const dmpc::DiscreteModel<double, 2, 1, 1>& m) {
+    dmpc::ConstraintBuilder<double, 2, 1, 1> cb(m, 6, 4);
+    cb.input_limits(-1.0, 1.0).input_rate_limits(-0.3, 0.3).output_limits(-2.0, 1.5);
+    return cb;
+  };
+  const auto Q = Eigen::Matrix<double, 1, 1>::Identity();
+  const auto R = Eigen::Matrix<double, 1, 1>::Constant(0.1);
+  dmpc::Controller<double, 2, 1, 1> mpc(build(ma), Q, R), fresh(build(mb), Q, R);
+  ASSERT_EQ(dmpc::detail::used_cols(mpc.cost().F_x), 1);  // the case this test is about
+  ASSERT_EQ(dmpc::detail::used_cols(fresh.cost().F_x), 2);
+  const Eigen::Matrix<double, 1, 1> r = Eigen::Matrix<double, 1, 1>::Ones();
+  const auto check_data = [&](const dmpc::Controller<double, 2, 1, 1>& c, const Eigen::Vector2d& x,
+                              const Eigen::Matrix<double, 1, 1>& u_prev) {
+    const auto nU = c.constraints().decision_size;
+    const VectorXd f = c.cost().F_x * x + c.cost().F_r * VectorXd::Ones(6);  // r_p = 1 on all steps
+    const VectorXd b = c.constraints().b0 + c.constraints().B_x * x + c.constraints().B_u * u_prev;
+    EXPECT_LT((c.f().head(nU) - f).cwiseAbs().maxCoeff(), 1e-12 * (1 + f.cwiseAbs().maxCoeff()));
+    EXPECT_LT((c.b() - b).cwiseAbs().maxCoeff(), 1e-12 * (1 + b.cwiseAbs().maxCoeff()));
+  };
+  Eigen::Vector2d x(0.5, 2.0);
+  Eigen::Matrix<double, 1, 1> u_prev = Eigen::Matrix<double, 1, 1>::Zero();
+  mpc.step(x, r);
+  check_data(mpc, x, u_prev);
+  mpc.enable_model_updates();
+  ASSERT_TRUE(mpc.update_model(Phi_b, Gamma, C));
+  mpc.set_previous_input(u_prev);
+  for (int k = 0; k < 15; ++k) {
+    const dmpc::QpStatus s1 = mpc.step(x, r), s2 = fresh.step(x, r);
+    EXPECT_EQ(s1, s2);
+    check_data(mpc, x, u_prev);
+    EXPECT_NEAR(mpc.input()(0), fresh.input()(0), 1e-9) << "step " << k;
+    u_prev = mpc.input();
+    x = Phi_b * x + Gamma * mpc.input();
+  }
+}

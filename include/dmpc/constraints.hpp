@@ -147,17 +147,24 @@ struct StackedConstraints {
     eq_rhs_into(x.data(), b_eq.data());
   }
   /// rhs() on raw contiguous storage: x (n), u_prev (m), b (rows). Controller::step's form.
-  void rhs_into(const Scalar* x, const Scalar* u_prev, Scalar* b) const {
+  /// x_cols, u_cols (optional): columns of B_x, B_u after which all are zero (detail::used_cols,
+  /// which the Controller keeps for its rows; −1: all) — the products skip them (x and u_prev
+  /// finite: the result is the same).
+  void rhs_into(const Scalar* x, const Scalar* u_prev, Scalar* b, Index x_cols = -1,
+                Index u_cols = -1) const {
     const Index nb = b0.size();
     for (Index i = 0; i < nb; ++i) b[i] = b0(i);
-    detail::gemv(nb, B_x.cols(), B_x.data(), B_x.rows(), x, b, Scalar(1), true);
-    detail::gemv(nb, B_u.cols(), B_u.data(), B_u.rows(), u_prev, b, Scalar(1), true);
+    detail::gemv(nb, x_cols < 0 ? B_x.cols() : x_cols, B_x.data(), B_x.rows(), x, b, Scalar(1),
+                 true);
+    detail::gemv(nb, u_cols < 0 ? B_u.cols() : u_cols, B_u.data(), B_u.rows(), u_prev, b, Scalar(1),
+                 true);
   }
-  /// eq_rhs() on raw contiguous storage: x (n), b_eq (equality rows).
-  void eq_rhs_into(const Scalar* x, Scalar* b_eq) const {
+  /// eq_rhs() on raw contiguous storage: x (n), b_eq (equality rows); x_cols as in rhs_into.
+  void eq_rhs_into(const Scalar* x, Scalar* b_eq, Index x_cols = -1) const {
     const Index ne = b_eq0.size();
     for (Index i = 0; i < ne; ++i) b_eq[i] = b_eq0(i);
-    detail::gemv(ne, B_eq_x.cols(), B_eq_x.data(), B_eq_x.rows(), x, b_eq, Scalar(1), true);
+    detail::gemv(ne, x_cols < 0 ? B_eq_x.cols() : x_cols, B_eq_x.data(), B_eq_x.rows(), x, b_eq,
+                 Scalar(1), true);
   }
 };
 

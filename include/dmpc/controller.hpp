@@ -165,6 +165,7 @@ class Controller {
     active_ = Eigen::Matrix<int, Dynamic, 1>::Zero(cons_.A.rows());
     first_step_limits(m);
     check_equalities();
+    used_.refresh(cost_, cons_);
     semidefinite_R_ = w.semidefinite_R;
     if constexpr (std::is_same_v<Solver, DualActiveSetSolver<Scalar>>) {  // update_weights()
       ws_Q_.resize(p, p);
@@ -189,18 +190,18 @@ class Controller {
       return fallback(QpStatus::invalid_input);
     // The data of the QP through the raw kernels (plain loops at small sizes, P1): x and r are
     // copied once so that any expression type is read as contiguous storage.
-    const Index nx = model_.states(), nr = r.size();
+    const Index nr = r.size();
     xk_ = x;
     rk_.head(nr) = r;
     // f = Z'Q W x − Z'Q r_p (§1): F_x x + F_r r_p, or the target's summed columns of F_r.
-    detail::gemv(nU, nx, cost_.F_x.data(), cost_.F_x.rows(), xk_.data(), f_.data(), Scalar(1),
-                 false);
+    detail::gemv(nU, used_.F_x, cost_.F_x.data(), cost_.F_x.rows(), xk_.data(), f_.data(),
+                 Scalar(1), false);
     const Matrix& Fr = nr == model_.outputs() ? F_r_target_ : cost_.F_r;
     detail::gemv(nU, nr, Fr.data(), Fr.rows(), rk_.data(), f_.data(), Scalar(1), true);
     if (!detail::all_finite(f_.head(nU))) return fallback(QpStatus::invalid_input);  // overflowed
     // b = b0 + B_x x + B_u u[k−1], b_eq = b_eq0 + B_eq_x x.
-    cons_.rhs_into(xk_.data(), u_prev_.data(), b_.data());
-    if (beq_.size() > 0) cons_.eq_rhs_into(xk_.data(), beq_.data());
+    cons_.rhs_into(xk_.data(), u_prev_.data(), b_.data(), used_.B_x, used_.B_u);
+    if (beq_.size() > 0) cons_.eq_rhs_into(xk_.data(), beq_.data(), used_.B_eq_x);
     if (!rhs_meaningful()) return fallback(QpStatus::invalid_input);
     status_ = solver_.solve(f_, b_, beq_);
     const bool usable = status_ == QpStatus::optimal ||
@@ -349,6 +350,7 @@ class Controller {
     cost_.F_x = -cost_.F_x;
     F_r_target_.setZero();
     for (Index i = 0; i < Np; ++i) F_r_target_ += cost_.F_r.middleCols(i * p, p);
+    used_.refresh(cost_, cons_);
     return true;
   }
 
@@ -465,6 +467,7 @@ class Controller {
     cost_.F_x.swap(mu_Fx_);
     F_r_target_.setZero();
     for (Index i = 0; i < Np; ++i) F_r_target_ += cost_.F_r.middleCols(i * p, p);
+    used_.refresh(cost_, cons_);
     return true;
   }
 
@@ -714,6 +717,18 @@ class Controller {
   StackedConstraints<Scalar, N, M> cons_;
   Solver solver_;
   Matrix F_r_target_;
+  // Columns of F_x, B_x, B_u, B_eq_x after which all are zero (detail::used_cols): the step's
+  // products skip them (an input-limited controller's B_x and B_u are zero; the tracking layer's
+  // augmented state has entries that reach only some of them). Refreshed when they change.
+  struct UsedColumns {
+    Index F_x = 0, B_x = 0, B_u = 0, B_eq_x = 0;
+    void refresh(const CondensedCost<Scalar, N>& c, const StackedConstraints<Scalar, N, M>& s) {
+      F_x = detail::used_cols(c.F_x);
+      B_x = detail::used_cols(s.B_x);
+      B_u = detail::used_cols(s.B_u);
+      B_eq_x = detail::used_cols(s.B_eq_x);
+    }
+  } used_;
   Vector f_, b_, beq_, U_, plan_, slack_;
   mutable Vector Y_;             // predicted outputs, computed on demand
   mutable bool Y_valid_ = true;  // Y_ holds W x_last_ + Z U_

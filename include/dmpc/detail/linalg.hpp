@@ -69,55 +69,72 @@ Scalar max_abs_row_sum(const Eigen::Ref<const MatrixX<Scalar>>& M) {
 /// Products with at most this many entries run as plain loops (small fixed-size problems such
 /// as P1, n = 3: Eigen's GEMV dispatch costs more than the arithmetic there).
 constexpr Index kSmallGemv = 64;
+/// Eigen's GEMV y ← y ± A x (`subtract`): the kernel of gemv / gemv_t for large products, kept
+/// out of line so that the small products' loops are not charged its stack set-up.
+template <typename Scalar, bool Transposed>
+EIGEN_DONT_INLINE void gemv_eigen(Index rows, Index cols, const Scalar* A, Index lda,
+                                  const Scalar* x, Scalar* y, bool subtract, bool add) {
+  const Index ny = Transposed ? cols : rows, nx = Transposed ? rows : cols;
+  Eigen::Map<VectorX<Scalar>> ym(y, ny);
+  if (!add) ym.setZero();
+  const Eigen::Map<const MatrixX<Scalar>, 0, Eigen::OuterStride<>> Am(A, rows, cols,
+                                                                      Eigen::OuterStride<>(lda));
+  const Eigen::Map<const VectorX<Scalar>> xm(x, nx);
+  if constexpr (Transposed) {
+    if (subtract)
+      ym.noalias() -= Am.transpose() * xm;
+    else
+      ym.noalias() += Am.transpose() * xm;
+  } else {
+    if (subtract)
+      ym.noalias() -= Am * xm;
+    else
+      ym.noalias() += Am * xm;
+  }
+}
 /// y ← (add ? y : 0) + alpha · A x for the rows × cols column-major A at `A` (leading dim lda).
 template <typename Scalar>
 void gemv(Index rows, Index cols, const Scalar* A, Index lda, const Scalar* x, Scalar* y,
           Scalar alpha, bool add) {
-  const bool unit = alpha == Scalar(1) || alpha == Scalar(-1);
-  if (rows * cols <= kSmallGemv || !unit) {  // plain loops: Eigen's GEMV setup costs more here
-    if (!add)
-      for (Index i = 0; i < rows; ++i) y[i] = Scalar(0);
-    for (Index j = 0; j < cols; ++j) {
-      const Scalar xj = alpha * x[j];
-      const Scalar* a = A + j * lda;
-      for (Index i = 0; i < rows; ++i) y[i] += a[i] * xj;
+  if (rows * cols <= kSmallGemv) {
+    // Plain loops (Eigen's GEMV set-up costs more than the work), one row at a time so that the
+    // sum stays in a register (updating y column by column waits on each store); the same
+    // operations in the same order as y_i += a_ij (alpha x_j) over j.
+    for (Index i = 0; i < rows; ++i) {
+      Scalar s = add ? y[i] : Scalar(0);
+      for (Index j = 0; j < cols; ++j) s += A[i + j * lda] * (alpha * x[j]);
+      y[i] = s;
     }
     return;
   }
   // Eigen's GEMV for alpha = ±1 only: a scalar factor would instantiate its scaled-operand
-  // expression types in every user TU (the callers with another alpha are small and build-time).
-  Eigen::Map<VectorX<Scalar>> ym(y, rows);
-  if (!add) ym.setZero();
-  const Eigen::Map<const MatrixX<Scalar>, 0, Eigen::OuterStride<>> Am(A, rows, cols,
-                                                                      Eigen::OuterStride<>(lda));
-  const Eigen::Map<const VectorX<Scalar>> xm(x, cols);
-  if (alpha == Scalar(1))
-    ym.noalias() += Am * xm;
-  else
-    ym.noalias() -= Am * xm;
+  // expression types in every user TU (the callers with another alpha are build-time ones).
+  if (alpha == Scalar(1) || alpha == Scalar(-1)) {
+    gemv_eigen<Scalar, false>(rows, cols, A, lda, x, y, alpha == Scalar(-1), add);
+    return;
+  }
+  if (!add)
+    for (Index i = 0; i < rows; ++i) y[i] = Scalar(0);
+  for (Index j = 0; j < cols; ++j) {  // column by column: A is read contiguously
+    const Scalar xj = alpha * x[j];
+    const Scalar* a = A + j * lda;
+    for (Index i = 0; i < rows; ++i) y[i] += a[i] * xj;
+  }
 }
 /// y ← (add ? y : 0) + alpha · A' x for the rows × cols column-major A (y has cols entries).
 template <typename Scalar>
 void gemv_t(Index rows, Index cols, const Scalar* A, Index lda, const Scalar* x, Scalar* y,
             Scalar alpha, bool add) {
-  if (rows * cols <= kSmallGemv || !(alpha == Scalar(1) || alpha == Scalar(-1))) {  // see gemv
-    for (Index j = 0; j < cols; ++j) {
-      const Scalar* a = A + j * lda;
-      Scalar v = Scalar(0);
-      for (Index i = 0; i < rows; ++i) v += a[i] * x[i];
-      y[j] = add ? y[j] + alpha * v : alpha * v;
-    }
+  if (rows * cols > kSmallGemv && (alpha == Scalar(1) || alpha == Scalar(-1))) {  // see gemv
+    gemv_eigen<Scalar, true>(rows, cols, A, lda, x, y, alpha == Scalar(-1), add);
     return;
   }
-  Eigen::Map<VectorX<Scalar>> ym(y, cols);
-  if (!add) ym.setZero();
-  const Eigen::Map<const MatrixX<Scalar>, 0, Eigen::OuterStride<>> Am(A, rows, cols,
-                                                                      Eigen::OuterStride<>(lda));
-  const Eigen::Map<const VectorX<Scalar>> xm(x, rows);
-  if (alpha == Scalar(1))
-    ym.noalias() += Am.transpose() * xm;
-  else
-    ym.noalias() -= Am.transpose() * xm;
+  for (Index j = 0; j < cols; ++j) {  // plain loops: a dot product per column of A
+    const Scalar* a = A + j * lda;
+    Scalar v = Scalar(0);
+    for (Index i = 0; i < rows; ++i) v += a[i] * x[i];
+    y[j] = add ? y[j] + alpha * v : alpha * v;
+  }
 }
 /// a'b for n contiguous entries.
 template <typename Scalar>
@@ -130,6 +147,15 @@ template <typename Scalar>
 void axpy(Index n, Scalar alpha, const Scalar* x, Scalar* y) {
   if (n <= 0) return;
   Eigen::Map<VectorX<Scalar>>(y, n) += alpha * Eigen::Map<const VectorX<Scalar>>(x, n);
+}
+/// 1 + the index of the last column of M with a nonzero entry (0 for a zero matrix): a product
+/// M x may skip the columns after it (for finite x).
+template <typename Derived>
+Index used_cols(const Eigen::DenseBase<Derived>& M) {
+  for (Index j = M.cols() - 1; j >= 0; --j)
+    for (Index i = 0; i < M.rows(); ++i)
+      if (M.coeff(i, j) != typename Derived::Scalar(0)) return j + 1;
+  return 0;
 }
 /// ‖M(i, :)‖₂ by a loop (build-time row scales; Eigen's row().norm() instantiates its own
 /// expression types for every matrix type).

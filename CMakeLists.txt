@@ -69,8 +69,14 @@ if(DMPC_INSTALL)
 endif()
 
 # Warnings for dmpc's own targets only (errors with DMPC_WERROR); consumers never see these.
+# g++ 12 at -O2 (RelWithDebInfo) reports -Wuse-after-free inside Eigen's Memory.h wherever a
+# product temporary is freed within an expression (a known false positive of that release with
+# Eigen 3.4, e.g. yixuan/spectra#141); which of the tests' lines it hits moves with inlining, so
+# it is switched off for g++ >= 12 (where the warning exists), for dmpc's own targets only.
+set(DMPC_GCC12_NO_UAF
+    $<$<AND:$<CXX_COMPILER_ID:GNU>,$<VERSION_GREATER_EQUAL:$<CXX_COMPILER_VERSION>,12>>:-Wno-use-after-free>)
 function(dmpc_project_warnings target)
-  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic ${DMPC_GCC12_NO_UAF}
                          $<$<BOOL:${DMPC_WERROR}>:-Werror>)
 endfunction()
 

@@ -542,9 +542,19 @@ class SqpSolver {
   static Scalar eps() { return Eigen::NumTraits<Scalar>::epsilon(); }
 
   Scalar linearised_violation(const Eval& e, const Vector& d) const {
+    // The linearised constraints formed into named vectors first: g++ 12 at -O2 reports a false
+    // -Wuse-after-free inside Eigen for a product temporary inside a reduction.
     Scalar v(0);
-    if (nlp_.p > 0) v += (e.g + e.Dg * d).cwiseMax(Scalar(0)).sum();
-    if (nlp_.q > 0) v += (e.h + e.Dh * d).cwiseAbs().sum();
+    if (nlp_.p > 0) {
+      Vector lin = e.g;
+      lin.noalias() += e.Dg * d;
+      for (Index i = 0; i < lin.size(); ++i) v += std::max(lin(i), Scalar(0));
+    }
+    if (nlp_.q > 0) {
+      Vector lin = e.h;
+      lin.noalias() += e.Dh * d;
+      for (Index i = 0; i < lin.size(); ++i) v += std::abs(lin(i));
+    }
     return v;
   }
 

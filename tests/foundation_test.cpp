@@ -449,3 +449,35 @@ TEST(Linalg, FiniteMaxAbsAndRowNormHelpersMatchEigen) {
   EXPECT_TRUE(dmpc::detail::all_finite(Eigen::Matrix<double, 1, 1>::Zero()));
   EXPECT_FALSE(dmpc::detail::all_finite(Eigen::Matrix<double, 1, 1>::Constant(bad[1])));
 }
+
+// max_asymmetry against |M - M'|max formed by Eigen; a NaN anywhere off the diagonal makes it
+// NaN (so is_symmetric() is false: no tolerance accepts it), and is_symmetric() and
+// check_symmetric() apply the same relative tolerance.
+TEST(Linalg, MaxAsymmetryMatchesEigenAndPropagatesNaN) {
+  const MatrixXd A = random_matrix(6, 6);
+  EXPECT_EQ(dmpc::detail::max_asymmetry(A), (A - A.transpose()).cwiseAbs().maxCoeff());
+  const MatrixXd S = A + A.transpose();
+  EXPECT_EQ(dmpc::detail::max_asymmetry(S), 0.0);
+  EXPECT_TRUE(dmpc::detail::is_symmetric(S));
+  EXPECT_NO_THROW(dmpc::detail::check_symmetric(S, "S"));
+  EXPECT_EQ(dmpc::detail::max_asymmetry(Eigen::Matrix<double, 1, 1>::Constant(2.0)), 0.0);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (Eigen::Index i = 0; i < S.rows(); ++i)
+    for (Eigen::Index j = 0; j < S.cols(); ++j) {
+      if (i == j) continue;
+      MatrixXd B = S;
+      B(i, j) = nan;
+      EXPECT_TRUE(std::isnan(dmpc::detail::max_asymmetry(B))) << i << ", " << j;
+      EXPECT_FALSE(dmpc::detail::is_symmetric(B)) << i << ", " << j;
+    }
+  // Just inside and just outside the tolerance 100 eps max(1, |M|max), in both checks.
+  const double tol =
+      dmpc::detail::symmetry_tolerance<double>() * std::max(1.0, S.cwiseAbs().maxCoeff());
+  MatrixXd T = S;
+  T(4, 1) += 0.5 * tol;
+  EXPECT_TRUE(dmpc::detail::is_symmetric(T));
+  EXPECT_NO_THROW(dmpc::detail::check_symmetric(T, "T"));
+  T(4, 1) = S(4, 1) + 4.0 * tol;
+  EXPECT_FALSE(dmpc::detail::is_symmetric(T));
+  EXPECT_THROW(dmpc::detail::check_symmetric(T, "T"), std::invalid_argument);
+}

@@ -98,16 +98,28 @@ Scalar symmetry_tolerance() {
   return Scalar(100) * Eigen::NumTraits<Scalar>::epsilon();
 }
 
+/// max |M_ij − M_ji| over the pairs of a square M; NaN if any pair involves a NaN (so that no
+/// comparison with a tolerance accepts it). Loops: see all_finite.
+template <typename Derived>
+typename Derived::Scalar max_asymmetry(const Eigen::MatrixBase<Derived>& M) {
+  using Scalar = typename Derived::Scalar;
+  using std::abs;
+  Scalar asym(0);
+  for (Eigen::Index j = 0; j < M.cols(); ++j)
+    for (Eigen::Index i = j + 1; i < M.rows(); ++i) {
+      const Scalar d = abs(M(i, j) - M(j, i));
+      if (!(d <= asym)) asym = d;  // takes NaN and keeps it (NaN <= x is false)
+      if (asym != asym) return asym;
+    }
+  return asym;
+}
+
 /// Whether a square M is symmetric to the relative tolerance (no allocation, never throws:
 /// for the online updates, which report a bool).
 template <typename Derived>
 bool is_symmetric(const Eigen::MatrixBase<Derived>& M) {
   using Scalar = typename Derived::Scalar;
-  const Scalar tol = symmetry_tolerance<Scalar>() * std::max(Scalar(1), max_abs(M));
-  for (Eigen::Index j = 0; j < M.cols(); ++j)
-    for (Eigen::Index i = j + 1; i < M.rows(); ++i)
-      if (!(std::abs(M(i, j) - M(j, i)) <= tol)) return false;
-  return true;
+  return max_asymmetry(M) <= symmetry_tolerance<Scalar>() * std::max(Scalar(1), max_abs(M));
 }
 
 /// `name` must be square, finite and symmetric to a relative tolerance.
@@ -116,11 +128,8 @@ void check_symmetric(const Eigen::MatrixBase<Derived>& M, const std::string& nam
   using Scalar = typename Derived::Scalar;
   check_square(M, name);
   check_finite(M, name);
-  using std::abs;
   const Scalar scale = std::max(Scalar(1), max_abs(M));
-  Scalar asym(0);  // max |M - M'| (loops: see all_finite)
-  for (Eigen::Index j = 0; j < M.cols(); ++j)
-    for (Eigen::Index i = j + 1; i < M.rows(); ++i) asym = std::max(asym, abs(M(i, j) - M(j, i)));
+  const Scalar asym = max_asymmetry(M);
   if (!(asym <= symmetry_tolerance<Scalar>() * scale)) {
     // name may carry a prefix ("DualActiveSetSolver: H"): the formula names the matrix only.
     const std::size_t colon = name.rfind(": ");

@@ -1267,8 +1267,8 @@ class DualActiveSetSolver {
       const Eigen::Index i = active_(k);
       if (k < qe_)
         for (Eigen::Index j = 0; j < n_; ++j) z_(j) += u_(k) * Aeq_(i, j);
-      else
-        add_row_to(w_, i, u_(k));
+      else  // the multiplier finish() reports: u_k within -ktol S of 0 counts as 0
+        add_row_to(w_, i, std::max(u_(k), Scalar(0)));
     }
     Scalar S = 0, G = 0;
     for (Eigen::Index j = 0; j < n_; ++j) {
@@ -1373,7 +1373,9 @@ class DualActiveSetSolver {
       return status_ = QpStatus::inaccurate;
     }
     mu_.setZero();
-    for (Eigen::Index k = qe_; k < q_; ++k) mu_(active_(k)) = u_(k);
+    // Inequality multipliers as verify() checked them: a u_k within its tolerance below 0 (the
+    // rounding of the factor) is reported as 0, so that `optimal` multipliers are nonnegative.
+    for (Eigen::Index k = qe_; k < q_; ++k) mu_(active_(k)) = std::max(u_(k), Scalar(0));
     for (Eigen::Index k = 0; k < qe_; ++k) lambda_(active_(k)) = u_(k);
     warm_valid_ = true;
     return status_ = st;

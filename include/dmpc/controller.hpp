@@ -676,11 +676,15 @@ class Controller {
   // Whether this step's b (rows that exist: finite b0) and b_eq are finite and within
   // rhs_limit() (O(rows), no allocation).
   bool rhs_meaningful() const {
-    for (Index i = 0; i < b_.size(); ++i) {
-      if (!std::isfinite(cons_.b0(i))) continue;  // a switched-off row
-      if (!(std::abs(b_(i)) <= b_limit_)) return false;
-    }
-    return detail::all_finite(beq_);
+    // One branch-free pass (the common case reads every row anyway; vectorises): a row counts
+    // unless switched off (b0 not finite), and must then have |b| <= b_limit_.
+    const Scalar* b0 = cons_.b0.data();
+    const Scalar* b = b_.data();
+    unsigned bad = 0;
+    for (Index i = 0; i < b_.size(); ++i)
+      bad |= static_cast<unsigned>(std::isfinite(b0[i])) &
+             static_cast<unsigned>(!(std::abs(b[i]) <= b_limit_));
+    return bad == 0 && detail::all_finite(beq_);
   }
 
   // Applies the first block of U. The applied input is kept inside the hard first-step input

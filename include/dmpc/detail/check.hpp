@@ -20,11 +20,14 @@ namespace detail {
 /// MatrixBase instantiation in every user translation unit (docs/performance.md, "Compile cost").
 template <typename Derived>
 bool all_finite(const Eigen::DenseBase<Derived>& M) {
+  // Branch-free: the common, finite case reads every entry anyway, and the loop vectorises
+  // (the solver's and the step's checks of f, b, U).
   using std::isfinite;
+  unsigned bad = 0;
   for (Eigen::Index j = 0; j < M.cols(); ++j)
     for (Eigen::Index i = 0; i < M.rows(); ++i)
-      if (!isfinite(M.coeff(i, j))) return false;
-  return true;
+      bad |= static_cast<unsigned>(!isfinite(M.coeff(i, j)));
+  return bad == 0;
 }
 
 /// max_ij |M_ij| (0 for an empty matrix), by a plain loop (see all_finite; NaN entries are

@@ -111,8 +111,8 @@ typename Derived::Scalar max_asymmetry(const Eigen::MatrixBase<Derived>& M) {
   for (Eigen::Index j = 0; j < M.cols(); ++j)
     for (Eigen::Index i = j + 1; i < M.rows(); ++i) {
       const Scalar d = abs(M(i, j) - M(j, i));
-      if (!(d <= asym)) asym = d;  // takes NaN and keeps it (NaN <= x is false)
-      if (asym != asym) return asym;
+      if (d != d) return d;  // NaN: no tolerance may accept it
+      asym = std::max(asym, d);
     }
   return asym;
 }

@@ -1267,8 +1267,8 @@ class DualActiveSetSolver {
       const Eigen::Index i = active_(k);
       if (k < qe_)
         for (Eigen::Index j = 0; j < n_; ++j) z_(j) += u_(k) * Aeq_(i, j);
-      else  // the multiplier finish() reports: u_k within -ktol S of 0 counts as 0
-        add_row_to(w_, i, std::max(u_(k), Scalar(0)));
+      else
+        add_row_to(w_, i, reported_multiplier(k));
     }
     Scalar S = 0, G = 0;
     for (Eigen::Index j = 0; j < n_; ++j) {
@@ -1365,6 +1365,13 @@ class DualActiveSetSolver {
     return status_ = QpStatus::infeasible;
   }
 
+  // The multiplier of active position k as finish() reports it and verify() checks it: an
+  // inequality's u_k within its tolerance below 0 (the factor's rounding) is 0, so that
+  // `optimal` multipliers are nonnegative; equality multipliers as they are.
+  Scalar reported_multiplier(Eigen::Index k) const {
+    return k < qe_ ? u_(k) : std::max(u_(k), Scalar(0));
+  }
+
   QpStatus finish(QpStatus st) {
     if (!detail::all_finite(U_) || !detail::all_finite(u_.head(q_))) {  // overflow: nothing to keep
       warm_valid_ = false;
@@ -1373,9 +1380,7 @@ class DualActiveSetSolver {
       return status_ = QpStatus::inaccurate;
     }
     mu_.setZero();
-    // Inequality multipliers as verify() checked them: a u_k within its tolerance below 0 (the
-    // rounding of the factor) is reported as 0, so that `optimal` multipliers are nonnegative.
-    for (Eigen::Index k = qe_; k < q_; ++k) mu_(active_(k)) = std::max(u_(k), Scalar(0));
+    for (Eigen::Index k = qe_; k < q_; ++k) mu_(active_(k)) = reported_multiplier(k);
     for (Eigen::Index k = 0; k < qe_; ++k) lambda_(active_(k)) = u_(k);
     warm_valid_ = true;
     return status_ = st;

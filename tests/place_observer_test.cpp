@@ -241,6 +241,76 @@ TEST(Place, SquareInvertibleBGivesOrthogonalEigenvectors) {
   }
 }
 
+TEST(Place, MoreInputsThanStatesGivesTheMinimumNormGain) {
+  // B wide (m > n), also with repeated columns (rank(B) < m): the staircase takes B's SVD through
+  // its transpose. Independent checks: the poles (EigenSolver), K = B^+ B K (minimum norm: the
+  // rows of K lie in range(B')), and rank(B) against Eigen's preconditioned SVD.
+  std::mt19937 g(77);
+  for (int n = 1; n <= 4; ++n) {
+    for (int m = n + 1; m <= n + 3; ++m) {
+      MatrixXd B = randn(g, n, m);
+      if (m >= 3) B.col(m - 1) = 2.0 * B.col(0);  // rank deficient in the columns
+      const MatrixXd A = randn(g, n, n);
+      const VectorXcd poles = random_poles(g, n, n / 2);
+      const dmpc::PlaceResult<double> res = dmpc::place_detailed(A, B, poles);
+      EXPECT_LE(pole_error(eigenvalues(A - B * res.K), poles), 1e-9) << "n=" << n << " m=" << m;
+      const Eigen::JacobiSVD<MatrixXd> svd(B, Eigen::ComputeThinU | Eigen::ComputeThinV);
+      EXPECT_EQ(res.controllability.input_rank, svd.rank()) << "n=" << n << " m=" << m;
+      const MatrixXd Bplus = svd.solve(MatrixXd::Identity(n, n));  // m x n pseudo-inverse
+      EXPECT_LE((Bplus * (B * res.K) - res.K).norm(), 1e-10 * res.K.norm())
+          << "n=" << n << " m=" << m;
+    }
+  }
+}
+
+TEST(PlaceInternals, FullSvdFactorsAreOrthogonalAndReproduceM) {
+  // detail::full_svd builds every factor from unpreconditioned square Jacobi SVDs; checked
+  // against the definition and Eigen's preconditioned JacobiSVD, tall, square and wide.
+  std::mt19937 g(3);
+  for (int r = 1; r <= 6; ++r) {
+    for (int c = 1; c <= 6; ++c) {
+      MatrixXd M = randn(g, r, c);
+      if (c >= 2) M.col(c - 1) = M.col(0) - M.col(1);  // rank deficient too
+      const dmpc::detail::FullSvd<double> f = dmpc::detail::full_svd<double>(M);
+      const Eigen::Index k = std::min(r, c);
+      ASSERT_EQ(f.U.rows(), r);
+      ASSERT_EQ(f.U.cols(), r);
+      ASSERT_EQ(f.s.size(), k);
+      ASSERT_EQ(f.V.rows(), c);
+      ASSERT_EQ(f.V.cols(), k);
+      const std::string at = "r=" + std::to_string(r) + " c=" + std::to_string(c);
+      EXPECT_LE((f.U.transpose() * f.U - MatrixXd::Identity(r, r)).norm(), 1e-14) << at;
+      EXPECT_LE((f.V.transpose() * f.V - MatrixXd::Identity(k, k)).norm(), 1e-14) << at;
+      EXPECT_LE((f.U.leftCols(k) * f.s.asDiagonal() * f.V.transpose() - M).norm(), 1e-14 * M.norm())
+          << at;
+      const VectorXd ref = Eigen::JacobiSVD<MatrixXd>(M).singularValues();
+      EXPECT_LE((f.s - ref).norm(), 1e-14 * M.norm()) << at;
+      for (Eigen::Index i = 1; i < k; ++i) EXPECT_LE(f.s(i), f.s(i - 1)) << at;
+      if (r > k) {  // the trailing columns of U are orthogonal to range(M)
+        EXPECT_LE((f.U.rightCols(r - k).transpose() * M).norm(), 1e-14 * M.norm()) << at;
+      }
+    }
+  }
+}
+
+TEST(PlaceInternals, NullBasisIsOrthonormalAndAnnihilatesRealAndComplex) {
+  std::mt19937 g(4);
+  for (int rows = 1; rows <= 4; ++rows) {
+    for (int extra = 1; extra <= 3; ++extra) {
+      const int n = rows + extra;
+      const MatrixXd M = randn(g, rows, n);
+      const MatrixXd N = dmpc::detail::null_basis<MatrixXd>(M, extra);
+      ASSERT_EQ(N.cols(), extra);
+      EXPECT_LE((M * N).norm(), 1e-14 * M.norm());
+      EXPECT_LE((N.transpose() * N - MatrixXd::Identity(extra, extra)).norm(), 1e-14);
+      const Eigen::MatrixXcd Mc = M.cast<cd>() + cd(0, 1) * randn(g, rows, n).cast<cd>();
+      const Eigen::MatrixXcd Nc = dmpc::detail::null_basis<Eigen::MatrixXcd>(Mc, extra);
+      EXPECT_LE((Mc * Nc).norm(), 1e-14 * Mc.norm());
+      EXPECT_LE((Nc.adjoint() * Nc - Eigen::MatrixXcd::Identity(extra, extra)).norm(), 1e-14);
+    }
+  }
+}
+
 TEST(Place, UncontrollableModeMustBeRequested) {
   // blockdiag([0 1; -2 -3], 3) with B reaching only the first block, in rotated coordinates
   std::mt19937 g(3);

@@ -10,7 +10,7 @@
 ///  1. uncontrollable modes eig(Auc) must be among the requested poles (they cannot move);
 ///  2. the remaining poles are assigned to (Ac, [I; 0]): every closed-loop eigenvector x_j lies in
 ///     S_j = null(U1'(Ac - λ_j I)), U1 = the rows below rank(B); orthonormal bases of S_j come
-///     from a QR factorisation; the eigenvector matrix X (real form: a complex pair contributes
+///     from an SVD; the eigenvector matrix X (real form: a complex pair contributes
 ///     Re x and Im x) is improved sweep by sweep, each column (or pair) being replaced by the
 ///     member of its S_j that maximises |det X| with the other columns fixed (KNV method 0 for
 ///     real poles, Tits–Yang's rank-2 update for pairs), until |det X| stops growing;
@@ -18,8 +18,6 @@
 ///     inverted) and K = Zr^+ F T_c' (minimum-norm when B is rank deficient).
 
 #include <Eigen/Core>
-#include <Eigen/Eigenvalues>
-#include <Eigen/QR>
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
@@ -30,6 +28,7 @@
 #include <vector>
 
 #include "dmpc/detail/check.hpp"
+#include "dmpc/detail/linalg.hpp"
 #include "dmpc/types.hpp"
 
 namespace dmpc {
@@ -108,6 +107,75 @@ Index count_above(const VectorX<Scalar>& s, Scalar tol) {
   return r;
 }
 
+/// \brief The one SVD class place() instantiates (per real or complex scalar): Eigen's two-sided
+/// Jacobi SVD without QR preconditioner, which takes square matrices only. The preconditioned
+/// default instantiates ColPivHouseholderQR and HouseholderQR for the matrix and its transpose —
+/// several seconds of every user translation unit that places poles (docs/performance.md,
+/// "Compile cost"); everything place() needs (ranks, orthonormal bases, null spaces, |det|, a
+/// solve, the Tits–Yang pair update) is computed from square SVDs instead.
+template <typename Matrix>
+using SquareSvd = Eigen::JacobiSVD<Matrix, Eigen::NoQRPreconditioner>;
+
+/// A B (any real or complex expressions) through detail::multiply: one product kernel per scalar
+/// type instead of Eigen's GEMM and GEMV for each operand type (compile cost, as SquareSvd).
+template <typename DA, typename DB>
+MatrixX<typename DA::Scalar> mul(const Eigen::MatrixBase<DA>& A, const Eigen::MatrixBase<DB>& B) {
+  using Scalar = typename DA::Scalar;
+  return multiply<Scalar>(MatrixX<Scalar>(A), MatrixX<Scalar>(B));
+}
+
+/// Square SVD of M (rows >= cols) padded with zero columns to rows x rows: U is orthogonal and its
+/// first cols columns span range(M) (the padding only adds zero singular values).
+template <typename Matrix>
+SquareSvd<Matrix> left_svd(const Matrix& M) {
+  const Index r = M.rows(), c = M.cols();
+  Matrix P = Matrix::Zero(r, r);
+  P.leftCols(c) = M;
+  return SquareSvd<Matrix>(P, Eigen::ComputeFullU);
+}
+
+/// M = U diag(s) V' with U (rows x rows) orthogonal, s the min(rows, cols) singular values in
+/// decreasing order and V (cols x min(rows, cols)) with orthonormal columns.
+template <typename Scalar>
+struct FullSvd {
+  MatrixX<Scalar> U;
+  VectorX<Scalar> s;
+  MatrixX<Scalar> V;
+};
+
+/// FullSvd of any real M from square SVDs, as a QR-preconditioned SVD does with the Q of a QR
+/// step: for rows > cols, Q = the first cols left singular vectors of M padded to a square (an
+/// orthonormal basis of a space containing range(M)), then the square SVD of Q'M; a wide M through
+/// its transpose. Every factor is orthogonal to working precision (no padded dimension is cut).
+template <typename Scalar>
+FullSvd<Scalar> full_svd(const MatrixX<Scalar>& M) {
+  using Matrix = MatrixX<Scalar>;
+  const Index r = M.rows(), c = M.cols();
+  FullSvd<Scalar> out;
+  if (r < c) {
+    const FullSvd<Scalar> t = full_svd<Scalar>(M.transpose());  // M' = t.U diag(s) t.V'
+    out.U = t.V;
+    out.s = t.s;
+    out.V = t.U.leftCols(r);
+    return out;
+  }
+  const int both = Eigen::ComputeFullU | Eigen::ComputeFullV;
+  if (r == c) {
+    const SquareSvd<Matrix> svd(M, both);
+    out.U = svd.matrixU();
+    out.s = svd.singularValues();
+    out.V = svd.matrixV();
+    return out;
+  }
+  out.U = left_svd<Matrix>(M).matrixU();
+  const Matrix R = mul(out.U.leftCols(c).transpose(), M);  // c x c, M = U_c R
+  const SquareSvd<Matrix> svd(R, both);
+  out.U.leftCols(c) = mul(out.U.leftCols(c), svd.matrixU());
+  out.s = svd.singularValues();
+  out.V = svd.matrixV();
+  return out;
+}
+
 template <typename Scalar>
 Staircase<Scalar> staircase(const MatrixX<Scalar>& A, const MatrixX<Scalar>& B) {
   using Matrix = MatrixX<Scalar>;
@@ -118,25 +186,22 @@ Staircase<Scalar> staircase(const MatrixX<Scalar>& A, const MatrixX<Scalar>& B) 
   s.tol_a = Scalar(10) * Scalar(n) * eps * A.norm();
   s.T = Matrix::Identity(n, n);
   s.At = A;
-  Eigen::JacobiSVD<Matrix> svd_b(B, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  const VectorX<Scalar> sb = svd_b.singularValues();
-  s.r0 = count_above<Scalar>(sb, s.tol_b);
+  const FullSvd<Scalar> svd_b = full_svd<Scalar>(B);
+  s.r0 = count_above<Scalar>(svd_b.s, s.tol_b);
   if (s.r0 == 0) return s;
-  s.T = svd_b.matrixU();
-  s.At = s.T.transpose() * A * s.T;
-  s.Vr = svd_b.matrixV().leftCols(s.r0);
-  s.sr = sb.head(s.r0);
+  s.T = svd_b.U;
+  s.At = mul(mul(s.T.transpose(), A), s.T);
+  s.Vr = svd_b.V.leftCols(s.r0);
+  s.sr = svd_b.s.head(s.r0);
   Index k = s.r0, prev = 0, block = s.r0;
   while (k < n) {
-    const Matrix sub = s.At.block(k, prev, n - k, block);
-    Eigen::JacobiSVD<Matrix> svd(sub, Eigen::ComputeFullU);
-    const VectorX<Scalar> sv = svd.singularValues();
-    const Index r = count_above<Scalar>(sv, s.tol_a);
+    const FullSvd<Scalar> svd = full_svd<Scalar>(s.At.block(k, prev, n - k, block));
+    const Index r = count_above<Scalar>(svd.s, s.tol_a);
     if (r == 0) break;
-    const Matrix U = svd.matrixU();
-    s.At.bottomRows(n - k) = U.transpose() * s.At.bottomRows(n - k);
-    s.At.rightCols(n - k) = s.At.rightCols(n - k) * U;
-    s.T.rightCols(n - k) = s.T.rightCols(n - k) * U;
+    const Matrix& U = svd.U;
+    s.At.bottomRows(n - k) = mul(U.transpose(), s.At.bottomRows(n - k));
+    s.At.rightCols(n - k) = mul(s.At.rightCols(n - k), U);
+    s.T.rightCols(n - k) = mul(s.T.rightCols(n - k), U);
     prev = k;
     block = r;
     k += r;
@@ -155,10 +220,9 @@ ControllabilityReport<Scalar> report_of(const Staircase<Scalar>& s) {
   rep.tolerance_A = s.tol_a;
   rep.tolerance_B = s.tol_b;
   rep.uncontrollable_modes.resize(n - s.nc);
-  if (n > s.nc) {
-    Eigen::EigenSolver<MatrixX<Scalar>> es(s.At.bottomRightCorner(n - s.nc, n - s.nc), false);
-    rep.uncontrollable_modes = es.eigenvalues();
-  }
+  if (n > s.nc)
+    rep.uncontrollable_modes =
+        general_eigenvalues<Scalar>(s.At.bottomRightCorner(n - s.nc, n - s.nc));
   return rep;
 }
 
@@ -277,14 +341,12 @@ void check_multiplicity(const std::vector<T>& poles, Index rank, const PlaceName
 }
 
 /// Orthonormal basis (columns) of null(M) for a full-row-rank M (rows < cols): the trailing
-/// columns of the Q factor of M^H.
+/// left singular vectors of M^H padded to a square (the orthogonal complement of range(M^H)).
 template <typename Matrix>
 Matrix null_basis(const Matrix& M, Index dim) {
   const Index n = M.cols();
   if (M.rows() == 0) return Matrix::Identity(n, n);
-  Eigen::HouseholderQR<Matrix> qr(M.adjoint());
-  const Matrix Q = qr.householderQ();
-  return Q.rightCols(dim);
+  return left_svd<Matrix>(M.adjoint()).matrixU().rightCols(dim);
 }
 
 /// Orthonormal basis of the orthogonal complement of all columns of X except [c0, c0 + width).
@@ -295,9 +357,7 @@ MatrixX<Scalar> complement_of_others(const MatrixX<Scalar>& X, Index c0, Index w
   MatrixX<Scalar> others(n, n - width);
   others.leftCols(c0) = X.leftCols(c0);
   others.rightCols(n - width - c0) = X.rightCols(n - width - c0);
-  Eigen::HouseholderQR<MatrixX<Scalar>> qr(others);
-  const MatrixX<Scalar> Q = qr.householderQ();
-  return Q.rightCols(width);
+  return left_svd<MatrixX<Scalar>>(others).matrixU().rightCols(width);
 }
 
 /// Real-form columns of a complex eigenvector x (phase chosen so that Re x ⟂ Im x).
@@ -325,9 +385,10 @@ struct StartVectors {
   }
 };
 
+/// |det X| as the product of the singular values of the square X.
 template <typename Scalar>
 Scalar abs_det(const MatrixX<Scalar>& X) {
-  return Eigen::ColPivHouseholderQR<MatrixX<Scalar>>(X).absDeterminant();
+  return SquareSvd<MatrixX<Scalar>>(X).singularValues().prod();
 }
 
 /// KNV method 0 / Tits–Yang sweeps on (Ac, [I_r; 0]); returns the eigenvector matrix X and the
@@ -352,7 +413,7 @@ void assign_eigenvectors(const MatrixX<Scalar>& Ac, Index r, const PoleSet<Scala
     const Scalar lam = set.real[std::size_t(j)];
     const Matrix M = (Ac - lam * Matrix::Identity(n, n)).bottomRows(n - r);
     Sr[std::size_t(j)] = null_basis<Matrix>(M, r);
-    const VectorX<Scalar> x = Sr[std::size_t(j)] * start.template next<Scalar>(r);
+    const VectorX<Scalar> x = mul(Sr[std::size_t(j)], start.template next<Scalar>(r));
     X.col(j) = x / x.norm();
     Lambda(j, j) = lam;
   }
@@ -365,7 +426,7 @@ void assign_eigenvectors(const MatrixX<Scalar>& Ac, Index r, const PoleSet<Scala
     const VectorX<Complex> c =
         start.template next<Scalar>(r).template cast<Complex>() +
         Complex(0, 1) * start.template next<Scalar>(r).template cast<Complex>();
-    set_pair_columns<Scalar>(X, c0, Sc[std::size_t(k)] * c);
+    set_pair_columns<Scalar>(X, c0, mul(Sc[std::size_t(k)], c));
     Lambda.template block<2, 2>(c0, c0) << lam.real(), lam.imag(), -lam.imag(), lam.real();
   }
   sweeps = 0;
@@ -375,7 +436,7 @@ void assign_eigenvectors(const MatrixX<Scalar>& Ac, Index r, const PoleSet<Scala
       // KNV method 0: the unit vector of S_j closest to the complement of the other columns
       const Matrix y = complement_of_others<Scalar>(X, j, 1);
       const Matrix& S = Sr[std::size_t(j)];
-      const VectorX<Scalar> x = S * (S.transpose() * y.col(0));
+      const VectorX<Scalar> x = mul(S, mul(S.transpose(), y.col(0)));
       const Scalar norm = x.norm();
       if (norm > eps) X.col(j) = x / norm;
     }
@@ -385,14 +446,18 @@ void assign_eigenvectors(const MatrixX<Scalar>& Ac, Index r, const PoleSet<Scala
       const Index c0 = nr + 2 * k;
       const Matrix Y = complement_of_others<Scalar>(X, c0, 2);
       const CMatrix& S = Sc[std::size_t(k)];
-      const CMatrix W = Y.transpose().template cast<Complex>() * S;
-      const CMatrix D = W.row(0).adjoint() * W.row(1);
+      const CMatrix W = mul(Y.transpose().template cast<Complex>(), S);
+      const CMatrix D = mul(W.row(0).adjoint(), W.row(1));
       const CMatrix H = (D - D.adjoint()) * Complex(Scalar(0), Scalar(-0.5));
-      Eigen::SelfAdjointEigenSolver<CMatrix> es(H);
-      const VectorX<Scalar>& ev = es.eigenvalues();
-      const Index pick = std::abs(ev(0)) >= std::abs(ev(ev.size() - 1)) ? 0 : ev.size() - 1;
-      if (std::abs(ev(pick)) > eps)
-        set_pair_columns<Scalar>(X, c0, S * es.eigenvectors().col(pick));
+      // The eigenvector of the eigenvalue of largest modulus, from the SVD H = U Σ V^H: for
+      // Hermitian H, H u0 = σ0 v0 and H v0 = σ0 u0, so u0 + v0 and u0 - v0 are eigenvectors
+      // (of +σ0 and -σ0), whichever is nonzero — also when ±σ0 are both eigenvalues.
+      const SquareSvd<CMatrix> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
+      if (svd.singularValues()(0) > eps) {
+        const VectorX<Complex> plus = svd.matrixU().col(0) + svd.matrixV().col(0);
+        const VectorX<Complex> minus = svd.matrixU().col(0) - svd.matrixV().col(0);
+        set_pair_columns<Scalar>(X, c0, mul(S, plus.norm() >= minus.norm() ? plus : minus));
+      }
     }
     sweeps = sweep + 1;
     const Scalar det_new = abs_det<Scalar>(X);
@@ -426,7 +491,7 @@ PlaceResult<Scalar> place_impl(const MatrixX<Scalar>& A, const MatrixX<Scalar>& 
   const MatrixX<Scalar> Ac = st.At.topLeftCorner(nc, nc);
   MatrixX<Scalar> X, Lambda;
   assign_eigenvectors<Scalar>(Ac, st.r0, set, opt, X, Lambda, res.sweeps);
-  Eigen::JacobiSVD<MatrixX<Scalar>> svd(X);
+  const SquareSvd<MatrixX<Scalar>> svd(X, Eigen::ComputeFullU | Eigen::ComputeFullV);
   const VectorX<Scalar> sv = svd.singularValues();
   res.condition = sv(0) / sv(nc - 1);
   require(sv(nc - 1) > Scalar(nc) * Eigen::NumTraits<Scalar>::epsilon() * sv(0),
@@ -434,13 +499,14 @@ PlaceResult<Scalar> place_impl(const MatrixX<Scalar>& A, const MatrixX<Scalar>& 
               ": poles: cannot be assigned: the closed-loop eigenvector matrix is "
               "singular to working precision (condition number ",
               res.condition, "); the pair is nearly ", names.mode, " or poles nearly repeated"));
-  // F X = U0'(Ac X - X Λ): solve with X' (no inverse), then K_c = Zr^+ F.
-  const MatrixX<Scalar> G = (Ac * X - X * Lambda).topRows(st.r0);
+  // F X = U0'(Ac X - X Λ), solved with the SVD X = U Σ V' (no inverse formed):
+  // F = ((G V) Σ^-1) U'; then K_c = Zr^+ F.
+  const MatrixX<Scalar> G = (mul(Ac, X) - mul(X, Lambda)).topRows(st.r0);
   const MatrixX<Scalar> F =
-      Eigen::ColPivHouseholderQR<MatrixX<Scalar>>(X.transpose()).solve(G.transpose()).transpose();
-  const MatrixX<Scalar> Kc = st.Vr * (st.sr.cwiseInverse().asDiagonal() * F);
-  res.K.noalias() = Kc * st.T.leftCols(nc).transpose();
-  res.X = st.T.leftCols(nc) * X;
+      mul(mul(G, svd.matrixV()) * sv.cwiseInverse().asDiagonal(), svd.matrixU().transpose());
+  const MatrixX<Scalar> Kc = mul(st.Vr, st.sr.cwiseInverse().asDiagonal() * F);
+  res.K = mul(Kc, st.T.leftCols(nc).transpose());
+  res.X = mul(st.T.leftCols(nc), X);
   res.Lambda = Lambda;
   return res;
 }

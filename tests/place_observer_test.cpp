@@ -293,6 +293,32 @@ TEST(PlaceInternals, FullSvdFactorsAreOrthogonalAndReproduceM) {
   }
 }
 
+TEST(PlaceInternals, LeastSquaresIsTheMinimumNormSolution) {
+  // detail::least_squares (equilibrium_input's Gauss–Newton step, the SQP's correction) against
+  // Eigen's preconditioned JacobiSVD solve, which returns the minimum-norm least-squares
+  // solution; tall, square, wide, and rank deficient (a repeated column).
+  std::mt19937 g(8);
+  for (int r = 1; r <= 5; ++r) {
+    for (int c = 1; c <= 5; ++c) {
+      for (int deficient = 0; deficient <= (c >= 2 ? 1 : 0); ++deficient) {
+        MatrixXd A = randn(g, r, c);
+        if (deficient) A.col(c - 1) = A.col(0);
+        const VectorXd b = randn(g, r, 1);
+        Eigen::Index rank = -1;
+        const VectorXd x = dmpc::detail::least_squares<double>(A, b, &rank);
+        const Eigen::JacobiSVD<MatrixXd> ref(A, Eigen::ComputeThinU | Eigen::ComputeThinV);
+        const std::string at =
+            "r=" + std::to_string(r) + " c=" + std::to_string(c) + (deficient ? " deficient" : "");
+        EXPECT_EQ(rank, ref.rank()) << at;
+        EXPECT_LE((x - ref.solve(b)).norm(), 1e-12 * (1.0 + x.norm())) << at;
+        // optimality: the residual is orthogonal to range(A)
+        EXPECT_LE((A.transpose() * (A * x - b)).norm(), 1e-12 * A.squaredNorm() * (1.0 + x.norm()))
+            << at;
+      }
+    }
+  }
+}
+
 TEST(PlaceInternals, NullBasisIsOrthonormalAndAnnihilatesRealAndComplex) {
   std::mt19937 g(4);
   for (int rows = 1; rows <= 4; ++rows) {

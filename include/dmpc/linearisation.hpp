@@ -20,7 +20,6 @@
 /// AutoDiff overloads.)
 
 #include <Eigen/Core>
-#include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -29,6 +28,7 @@
 #include <utility>
 
 #include "dmpc/detail/check.hpp"
+#include "dmpc/detail/svd.hpp"
 #include "dmpc/simulation.hpp"
 #include "dmpc/types.hpp"
 
@@ -267,7 +267,9 @@ typename DU::PlainObject equilibrium_input(
   Scalar norm = fj.value.norm();
   for (int it = 0; it < settings.max_iterations; ++it) {
     if (!(fj.value.cwiseAbs().maxCoeff() > tol)) break;
-    const UPlain delta = fj.J.colPivHouseholderQr().solve(-fj.value);
+    // Gauss–Newton step: the minimum-norm least-squares solution of J δ = −f
+    const UPlain delta =
+        detail::least_squares<Scalar>(detail::dynamic_copy(fj.J), -detail::dynamic_copy(fj.value));
     Scalar t(1);
     bool improved = false;
     for (int ls = 0; ls < 40; ++ls, t /= Scalar(2)) {

@@ -13,7 +13,6 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
-#include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
 #include <functional>
@@ -25,6 +24,7 @@
 #include <vector>
 
 #include "dmpc/detail/check.hpp"
+#include "dmpc/detail/svd.hpp"
 #include "dmpc/linearisation.hpp"
 #include "dmpc/qp/dual_active_set.hpp"
 #include "dmpc/qp/kkt.hpp"
@@ -669,9 +669,9 @@ class SqpSolver {
       J.row(nlp_.q + Index(k)) = e.Dg.row(rows[k]);
       c(nlp_.q + Index(k)) = g_trial(rows[k]);
     }
-    const Eigen::CompleteOrthogonalDecomposition<Matrix> cod(J);
-    if (cod.rank() < na) return false;
-    dc = cod.solve(-c);
+    Index rank = 0;
+    dc = detail::least_squares<Scalar>(J, -c, &rank);  // minimum-norm solution of J dc = -c
+    if (rank < na) return false;
     return detail::all_finite(dc);
   }
 

@@ -18,7 +18,6 @@
 ///     inverted) and K = Zr^+ F T_c' (minimum-norm when B is rank deficient).
 
 #include <Eigen/Core>
-#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
 #include <complex>
@@ -29,6 +28,7 @@
 
 #include "dmpc/detail/check.hpp"
 #include "dmpc/detail/linalg.hpp"
+#include "dmpc/detail/svd.hpp"
 #include "dmpc/types.hpp"
 
 namespace dmpc {
@@ -107,73 +107,12 @@ Index count_above(const VectorX<Scalar>& s, Scalar tol) {
   return r;
 }
 
-/// \brief The one SVD class place() instantiates (per real or complex scalar): Eigen's two-sided
-/// Jacobi SVD without QR preconditioner, which takes square matrices only. The preconditioned
-/// default instantiates ColPivHouseholderQR and HouseholderQR for the matrix and its transpose —
-/// several seconds of every user translation unit that places poles (docs/performance.md,
-/// "Compile cost"); everything place() needs (ranks, orthonormal bases, null spaces, |det|, a
-/// solve, the Tits–Yang pair update) is computed from square SVDs instead.
-template <typename Matrix>
-using SquareSvd = Eigen::JacobiSVD<Matrix, Eigen::NoQRPreconditioner>;
-
 /// A B (any real or complex expressions) through detail::multiply: one product kernel per scalar
 /// type instead of Eigen's GEMM and GEMV for each operand type (compile cost, as SquareSvd).
 template <typename DA, typename DB>
 MatrixX<typename DA::Scalar> mul(const Eigen::MatrixBase<DA>& A, const Eigen::MatrixBase<DB>& B) {
   using Scalar = typename DA::Scalar;
   return multiply<Scalar>(MatrixX<Scalar>(A), MatrixX<Scalar>(B));
-}
-
-/// Square SVD of M (rows >= cols) padded with zero columns to rows x rows: U is orthogonal and its
-/// first cols columns span range(M) (the padding only adds zero singular values).
-template <typename Matrix>
-SquareSvd<Matrix> left_svd(const Matrix& M) {
-  const Index r = M.rows(), c = M.cols();
-  Matrix P = Matrix::Zero(r, r);
-  P.leftCols(c) = M;
-  return SquareSvd<Matrix>(P, Eigen::ComputeFullU);
-}
-
-/// M = U diag(s) V' with U (rows x rows) orthogonal, s the min(rows, cols) singular values in
-/// decreasing order and V (cols x min(rows, cols)) with orthonormal columns.
-template <typename Scalar>
-struct FullSvd {
-  MatrixX<Scalar> U;
-  VectorX<Scalar> s;
-  MatrixX<Scalar> V;
-};
-
-/// FullSvd of any real M from square SVDs, as a QR-preconditioned SVD does with the Q of a QR
-/// step: for rows > cols, Q = the first cols left singular vectors of M padded to a square (an
-/// orthonormal basis of a space containing range(M)), then the square SVD of Q'M; a wide M through
-/// its transpose. Every factor is orthogonal to working precision (no padded dimension is cut).
-template <typename Scalar>
-FullSvd<Scalar> full_svd(const MatrixX<Scalar>& M) {
-  using Matrix = MatrixX<Scalar>;
-  const Index r = M.rows(), c = M.cols();
-  FullSvd<Scalar> out;
-  if (r < c) {
-    const FullSvd<Scalar> t = full_svd<Scalar>(M.transpose());  // M' = t.U diag(s) t.V'
-    out.U = t.V;
-    out.s = t.s;
-    out.V = t.U.leftCols(r);
-    return out;
-  }
-  const int both = Eigen::ComputeFullU | Eigen::ComputeFullV;
-  if (r == c) {
-    const SquareSvd<Matrix> svd(M, both);
-    out.U = svd.matrixU();
-    out.s = svd.singularValues();
-    out.V = svd.matrixV();
-    return out;
-  }
-  out.U = left_svd<Matrix>(M).matrixU();
-  const Matrix R = mul(out.U.leftCols(c).transpose(), M);  // c x c, M = U_c R
-  const SquareSvd<Matrix> svd(R, both);
-  out.U.leftCols(c) = mul(out.U.leftCols(c), svd.matrixU());
-  out.s = svd.singularValues();
-  out.V = svd.matrixV();
-  return out;
 }
 
 template <typename Scalar>

@@ -92,21 +92,10 @@ EIGEN_DONT_INLINE void gemv_eigen(Index rows, Index cols, const Scalar* A, Index
       ym.noalias() += Am * xm;
   }
 }
-/// y ← (add ? y : 0) + alpha · A x for the rows × cols column-major A at `A` (leading dim lda).
+/// gemv() beyond kSmallGemv entries (out of line: see gemv).
 template <typename Scalar>
-void gemv(Index rows, Index cols, const Scalar* A, Index lda, const Scalar* x, Scalar* y,
-          Scalar alpha, bool add) {
-  if (rows * cols <= kSmallGemv) {
-    // Plain loops (Eigen's GEMV set-up costs more than the work), one row at a time so that the
-    // sum stays in a register (updating y column by column waits on each store); the same
-    // operations in the same order as y_i += a_ij (alpha x_j) over j.
-    for (Index i = 0; i < rows; ++i) {
-      Scalar s = add ? y[i] : Scalar(0);
-      for (Index j = 0; j < cols; ++j) s += A[i + j * lda] * (alpha * x[j]);
-      y[i] = s;
-    }
-    return;
-  }
+EIGEN_DONT_INLINE void gemv_large(Index rows, Index cols, const Scalar* A, Index lda,
+                                  const Scalar* x, Scalar* y, Scalar alpha, bool add) {
   // Eigen's GEMV for alpha = ±1 only: a scalar factor would instantiate its scaled-operand
   // expression types in every user TU (the callers with another alpha are build-time ones).
   if (alpha == Scalar(1) || alpha == Scalar(-1)) {
@@ -121,12 +110,37 @@ void gemv(Index rows, Index cols, const Scalar* A, Index lda, const Scalar* x, S
     for (Index i = 0; i < rows; ++i) y[i] += a[i] * xj;
   }
 }
+/// y ← (add ? y : 0) + alpha · A x for the rows × cols column-major A at `A` (leading dim lda).
+/// Inline: the small products (P1's are 3 × 3) are a few loop iterations, and a call with its
+/// set-up cost as much (the large ones go out of line to gemv_large).
+template <typename Scalar>
+inline void gemv(Index rows, Index cols, const Scalar* A, Index lda, const Scalar* x, Scalar* y,
+                 Scalar alpha, bool add) {
+  if (rows * cols > kSmallGemv) {
+    gemv_large<Scalar>(rows, cols, A, lda, x, y, alpha, add);
+    return;
+  }
+  // Plain loops (Eigen's GEMV set-up costs more than the work), one row at a time so that the
+  // sum stays in a register (updating y column by column waits on each store); the same
+  // operations in the same order as y_i += a_ij (alpha x_j) over j.
+  for (Index i = 0; i < rows; ++i) {
+    Scalar s = add ? y[i] : Scalar(0);
+    for (Index j = 0; j < cols; ++j) s += A[i + j * lda] * (alpha * x[j]);
+    y[i] = s;
+  }
+}
+/// gemv_t() beyond kSmallGemv entries with alpha = ±1 (out of line: see gemv).
+template <typename Scalar>
+EIGEN_DONT_INLINE void gemv_t_large(Index rows, Index cols, const Scalar* A, Index lda,
+                                    const Scalar* x, Scalar* y, Scalar alpha, bool add) {
+  gemv_eigen<Scalar, true>(rows, cols, A, lda, x, y, alpha == Scalar(-1), add);
+}
 /// y ← (add ? y : 0) + alpha · A' x for the rows × cols column-major A (y has cols entries).
 template <typename Scalar>
-void gemv_t(Index rows, Index cols, const Scalar* A, Index lda, const Scalar* x, Scalar* y,
-            Scalar alpha, bool add) {
+inline void gemv_t(Index rows, Index cols, const Scalar* A, Index lda, const Scalar* x, Scalar* y,
+                   Scalar alpha, bool add) {
   if (rows * cols > kSmallGemv && (alpha == Scalar(1) || alpha == Scalar(-1))) {  // see gemv
-    gemv_eigen<Scalar, true>(rows, cols, A, lda, x, y, alpha == Scalar(-1), add);
+    gemv_t_large<Scalar>(rows, cols, A, lda, x, y, alpha, add);
     return;
   }
   for (Index j = 0; j < cols; ++j) {  // plain loops: a dot product per column of A

@@ -1,7 +1,8 @@
 #pragma once
 /// \file
 /// \brief The singular value decompositions dmpc computes at build time (pole placement, the
-/// Gauss–Newton steps of equilibrium_input, the SQP's restoration step), all from one Eigen class.
+/// Gauss–Newton steps of equilibrium_input, the SQP's second-order correction), all from one
+/// Eigen class.
 ///
 /// Why: Eigen's preconditioned JacobiSVD, ColPivHouseholderQR, CompleteOrthogonalDecomposition
 /// and EigenSolver are excellent, but each instantiates its own blocked Householder machinery —

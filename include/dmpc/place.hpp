@@ -100,13 +100,6 @@ struct Staircase {
   Scalar tol_a = Scalar(0), tol_b = Scalar(0);
 };
 
-template <typename Scalar>
-Index count_above(const VectorX<Scalar>& s, Scalar tol) {
-  Index r = 0;
-  while (r < s.size() && s(r) > tol) ++r;
-  return r;
-}
-
 /// A B (any real or complex expressions) through detail::multiply: one product kernel per scalar
 /// type instead of Eigen's GEMM and GEMV for each operand type (compile cost, as SquareSvd).
 template <typename DA, typename DB>

@@ -43,6 +43,14 @@ SquareSvd<Matrix> left_svd(const Matrix& M) {
   return SquareSvd<Matrix>(P, Eigen::ComputeFullU);
 }
 
+/// Number of leading entries of the decreasing singular values s above tol (a numerical rank).
+template <typename Scalar>
+Index count_above(const VectorX<Scalar>& s, Scalar tol) {
+  Index r = 0;
+  while (r < s.size() && s(r) > tol) ++r;
+  return r;
+}
+
 /// M = U diag(s) V' with U (rows x rows) orthogonal, s the min(rows, cols) singular values in
 /// decreasing order and V (cols x min(rows, cols)) with orthonormal columns.
 template <typename Scalar>
@@ -95,8 +103,7 @@ VectorX<Scalar> least_squares(const MatrixX<Scalar>& A, const VectorX<Scalar>& b
   const FullSvd<Scalar> f = full_svd<Scalar>(A);
   const Scalar tol = Scalar(std::max(A.rows(), A.cols())) * std::numeric_limits<Scalar>::epsilon() *
                      (f.s.size() > 0 ? f.s(0) : Scalar(0));
-  Index r = 0;
-  while (r < f.s.size() && f.s(r) > tol) ++r;
+  const Index r = count_above<Scalar>(f.s, tol);
   if (rank != nullptr) *rank = r;
   VectorX<Scalar> c = multiply<Scalar>(f.U.leftCols(r).transpose(), b);  // U_r' b
   for (Index i = 0; i < r; ++i) c(i) /= f.s(i);

@@ -156,11 +156,13 @@ Scalar dot(const Scalar* a, const Scalar* b, Index n) {
   if (n <= 0) return Scalar(0);
   return Eigen::Map<const VectorX<Scalar>>(a, n).dot(Eigen::Map<const VectorX<Scalar>>(b, n));
 }
-/// y ← y + alpha x for n contiguous entries.
+/// y ← y + alpha x for n contiguous entries (x and y do not overlap). An inline loop, not a
+/// call into Eigen's vectorised assignment: the exact solver's Householder update of J₂ is one
+/// call per column (n − q calls of n = 50 entries per active-set change on P2), and inline it is
+/// 5–6 % faster per P2 solve with bitwise the same results (docs/performance.md).
 template <typename Scalar>
-void axpy(Index n, Scalar alpha, const Scalar* x, Scalar* y) {
-  if (n <= 0) return;
-  Eigen::Map<VectorX<Scalar>>(y, n) += alpha * Eigen::Map<const VectorX<Scalar>>(x, n);
+inline void axpy(Index n, Scalar alpha, const Scalar* __restrict x, Scalar* __restrict y) {
+  for (Index i = 0; i < n; ++i) y[i] += alpha * x[i];
 }
 /// 1 + the index of the last column of M with a nonzero entry (0 for a zero matrix): a product
 /// M x may skip the columns after it (for finite x).

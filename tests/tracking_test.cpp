@@ -245,6 +245,60 @@ TEST(TrackingMpc, MeasuredDisturbanceFeedforwardAndPreview) {
   EXPECT_LT(pv.second, 30);  // acts before it arrives
 }
 
+// The inner QP is inspectable: a copy of the inner Controller, stepped with
+// (prediction_state(), cost_reference()), poses and solves the same QP at every step — with
+// measured disturbances and a reference preview, input limits active — and z's blocks are the
+// estimates, the previous input and the constant 1, the reference blocks [r_j; u_s; 0].
+TEST(TrackingMpc, InnerQpIsReproducibleFromPredictionStateAndCostReference) {
+  const MatrixXd Phi = (MatrixXd(2, 2) << 0.8, 0.1, 0.0, 0.9).finished();
+  const MatrixXd Gamma = (MatrixXd(2, 1) << 0.0, 0.3).finished();
+  const MatrixXd C = (MatrixXd(1, 2) << 1.0, 0.0).finished();
+  const MatrixXd Bv = (MatrixXd(2, 1) << 0.3, 0.0).finished();
+  const dmpc::DiscreteModel<double> model(Phi, Gamma, C);
+  const Index Np = 8, n = 2, m = 1, p = 1;
+  for (const bool preview : {false, true}) {
+    Design d(model, Np, 3);
+    d.weights(MatrixXd::Identity(1, 1), 0.1 * MatrixXd::Identity(1, 1),
+              0.05 * MatrixXd::Identity(1, 1));
+    d.measured_disturbances(Bv, false);
+    d.input_limits(-0.4, 0.4);
+    Tracking mpc(d);
+    auto inner = mpc.controller();  // before the first step
+    const Index nd = mpc.disturbance_states(), q = p + 2 * m;
+    VectorXd x = VectorXd::Zero(n);
+    int limited = 0;
+    for (int k = 0; k < 60; ++k) {
+      const VectorXd y = C * x + VectorXd::Constant(1, 0.2);  // an unmodelled output offset
+      const double v = k >= 20 ? 0.5 : 0.0;
+      VectorXd r(preview ? Np * p : p);
+      for (Index j = 0; j < r.size(); ++j) r(j) = (k + j) >= 10 ? 1.0 : 0.0;
+      const VectorXd u_prev = mpc.controller().previous_input();
+      ASSERT_EQ(mpc.step(y, r, VectorXd::Constant(1, v)), dmpc::QpStatus::optimal) << k;
+      const VectorXd& z = mpc.prediction_state();
+      const VectorXd ref = mpc.cost_reference();
+      ASSERT_EQ(z.size(), mpc.prediction_model().states());
+      ASSERT_EQ(ref.size(), preview ? Np * q : q);
+      EXPECT_EQ(z.head(n), mpc.state_estimate()) << k;
+      EXPECT_EQ(z.segment(n, nd), mpc.disturbance_estimate()) << k;
+      EXPECT_EQ(z(n + nd), v) << k;  // w = v[k], held over the horizon
+      EXPECT_EQ(z.segment(n + nd + 1, m), u_prev) << k;
+      EXPECT_EQ(z(z.size() - 1), 1.0);
+      for (Index j = 0; j < ref.size() / q; ++j) {
+        EXPECT_EQ(ref(j * q), r(preview ? j : 0)) << k << " " << j;
+        EXPECT_EQ(ref.segment(j * q + p, m), mpc.target_input()) << k;
+        EXPECT_EQ(ref(j * q + p + m), 0.0);
+      }
+      ASSERT_EQ(inner.step(z, ref), dmpc::QpStatus::optimal) << k;
+      EXPECT_EQ(inner.sequence(), mpc.controller().sequence())
+          << "preview " << preview << ", k " << k;
+      EXPECT_EQ(inner.input(), mpc.input()) << k;
+      limited += std::abs(std::abs(mpc.input()(0)) - 0.4) < 1e-12;
+      x = Phi * x + Gamma * mpc.input() + Bv * v;
+    }
+    EXPECT_GT(limited, 0) << "the input limit was never active";
+  }
+}
+
 // Soft output limits are relaxed when the hard version would be infeasible; hard input limits
 // hold at every step.
 TEST(TrackingMpc, SoftOutputLimitsRelaxHardInputLimitsHold) {

@@ -465,6 +465,14 @@ class TrackingMpc {
   const Matrix& terminal_weight() const { return P_term_; }
   /// Number of disturbance states n_d.
   Index disturbance_states() const { return nd_; }
+  /// The inner Controller's state z = [x̂; d̂; w; u[k−1]; u[k−2]; 1] of the last step that
+  /// reached the QP (see the class comment; u[k−2] is not read by the prediction and held at 0).
+  /// With cost_reference(), the inner QP of that step: a copy of controller() taken before
+  /// it, stepped with (prediction_state(), cost_reference()), poses and solves the same QP.
+  const Vector& prediction_state() const { return z_; }
+  /// The reference of the inner Controller's cost outputs at that step: [r; u_s; 0] per step
+  /// (and x_s with a terminal cost) — q entries for a constant r, Np·q with a preview.
+  auto cost_reference() const { return rz_.head(rz_len_); }
 
   /// Sets u[k−1] (default u_op). Set-up call: throws on a wrong size or non-finite entry.
   template <typename DU>
@@ -1150,6 +1158,7 @@ class TrackingMpc {
       blk.segment(p_, m_) = us_;
       blk.segment(p_ + m_, m_).setZero();
       if (q_ > p_ + 2 * m_) blk.tail(n_) = xs_;
+      rz_len_ = q_;
       const QpStatus s = ctrl_.step(z_, blk);
       advance();
       return s;
@@ -1161,6 +1170,7 @@ class TrackingMpc {
       blk.segment(p_ + m_, m_).setZero();
       if (q_ > p_ + 2 * m_) blk.tail(n_) = xs_;
     }
+    rz_len_ = rz_.size();
     const QpStatus s = ctrl_.step(z_, rz_);
     advance();
     return s;
@@ -1266,6 +1276,7 @@ class TrackingMpc {
   Matrix CtQ_;           // C'Q_y for the least-squares target
   Vector f_eq_, f_ls0_;  // constant linear terms of the target QPs
   Matrix Ru_, E_, CQC_, Rs_, Rchk_, H_eq_, H_ls_, K_ws_, B_ws_, Qstep_, zero_R_;  // target
+  Index rz_len_ = 0;  // entries of rz_ the last step passed to the Controller
   Vector ue_, z_, rz_, xhat_, v_last_, xs_, us_, ys_, rhs_eq_, f_ls_, b_bounds_, v_, r_end_;
   ObserverStatus est_status_ = ObserverStatus::ok;
   TargetStatus target_status_ = TargetStatus::reachable;

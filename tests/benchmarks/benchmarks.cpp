@@ -2,8 +2,8 @@
 // unconstrained step, the exact solver cold and warm over each closed-loop QP sequence, the full
 // Controller::step, the seed's iteration (200 iterations), the dual gradient solver, controller
 // construction, P3's horizon scaling (construction, memory, per-step time), an online model
-// update (Controller::update_model, LTV / adaptive MPC) and TrackingMpc::step on the same QPs
-// (estimator and target calculation included).
+// update (Controller::update_model, LTV / adaptive MPC) and TrackingMpc::step (estimator and
+// target calculation included) beside its inner Controller's step on the same QPs.
 //
 // Sequence benchmarks time every QP (or step) with a steady clock inside the loop and report the
 // median, 99th percentile and mean per QP in µs as counters (`med_us`, `p99_us`, `mean_us`: the
@@ -298,6 +298,41 @@ void tracking_step(benchmark::State& state, const TrackingCase& tc) {
   state.counters["bytes"] = double(bytes);
 }
 
+// The denominator of the tracking layer's overhead: the inner Controller of TrackingMpc (a copy
+// taken before the first step) stepped on the very QPs that tracking_step solves — the
+// (prediction_state(), cost_reference()) of each step, recorded in one closed-loop run.
+// tracking_step ÷ tracking_inner_step is the layer's cost (estimator, target, z) on the same QP.
+void tracking_inner_step(benchmark::State& state, const TrackingCase& tc) {
+  const auto w = dmpc_bench::masses_disturbance(tc.steps);
+  dmpc::TrackingMpc<double> mpc(tc.design);
+  const auto inner0 = mpc.controller();
+  std::vector<Vec> z, ref;
+  Vec x = tc.x0, y(tc.C.rows()), xn(tc.x0.size());
+  for (int k = 0; k < tc.steps; ++k) {
+    y.noalias() = tc.C * x;
+    mpc.step(y, tc.r);
+    z.push_back(mpc.prediction_state());
+    ref.push_back(mpc.cost_reference());
+    xn.noalias() = tc.Phi * x;
+    xn.noalias() += tc.Gamma * mpc.input();
+    if (x.size() == 12) xn += w[std::size_t(k)];
+    x.swap(xn);
+  }
+  Timings t(std::size_t(tc.steps));
+  long long failed = 0, steps = 0;
+  for (auto _ : state) {
+    auto c = inner0;
+    for (std::size_t k = 0; k < z.size(); ++k) {
+      dmpc::QpStatus st = dmpc::QpStatus::not_run;
+      t.time([&] { st = c.step(z[k], ref[k]); });
+      failed += st != dmpc::QpStatus::optimal;
+      ++steps;
+    }
+  }
+  t.report(state);
+  state.counters["not_optimal"] = double(failed) / double(std::max(1LL, steps));
+}
+
 // P3 with horizon T = state.range(0): per-step time (counters), construction time (µs, median
 // of 5 builds) and the controller's memory (bytes, reported by the library).
 void p3_scaling(benchmark::State& state) {
@@ -365,6 +400,18 @@ void register_all() {
   benchmark::RegisterBenchmark("P3/tracking_step", [](benchmark::State& s) {
     static const TrackingCase tc = tracking_p3();
     tracking_step(s, tc);
+  });
+  benchmark::RegisterBenchmark("P1/tracking_inner_step", [](benchmark::State& s) {
+    static const TrackingCase tc = tracking_p1();
+    tracking_inner_step(s, tc);
+  });
+  benchmark::RegisterBenchmark("P2/tracking_inner_step", [](benchmark::State& s) {
+    static const TrackingCase tc = tracking_p2();
+    tracking_inner_step(s, tc);
+  });
+  benchmark::RegisterBenchmark("P3/tracking_inner_step", [](benchmark::State& s) {
+    static const TrackingCase tc = tracking_p3();
+    tracking_inner_step(s, tc);
   });
   benchmark::RegisterBenchmark("P3/scaling", p3_scaling)
       ->Arg(10)

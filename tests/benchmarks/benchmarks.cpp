@@ -3,7 +3,7 @@
 // Controller::step, the seed's iteration (200 iterations), the dual gradient solver, controller
 // construction, P3's horizon scaling (construction, memory, per-step time), an online model
 // update (Controller::update_model, LTV / adaptive MPC) and TrackingMpc::step (estimator and
-// target calculation included) beside its inner Controller's step on the same QPs.
+// target calculation included) against its inner Controller's step on the same QPs.
 //
 // Sequence benchmarks time every QP (or step) with a steady clock inside the loop and report the
 // median, 99th percentile and mean per QP in µs as counters (`med_us`, `p99_us`, `mean_us`: the
@@ -19,6 +19,7 @@
 #include <algorithm>
 #include <chrono>
 #include <map>
+#include <string>
 #include <type_traits>
 #include <vector>
 
@@ -93,19 +94,28 @@ class Timings {
     t_[next_++ % t_.size()] =
         std::chrono::duration<double, std::micro>(t1 - t0).count() - overhead_;
   }
-  void report(benchmark::State& state) {
+  // Counters <prefix>med_us, <prefix>p99_us, <prefix>mean_us (and clock_us); returns the mean.
+  double report(benchmark::State& state, const std::string& prefix = "") {
     const std::size_t n = std::min(next_, t_.size());
-    if (n == 0) return;
+    if (n == 0) return 0;
     double sum = 0;
     for (std::size_t i = 0; i < n; ++i) sum += t_[i];
     std::sort(t_.begin(), t_.begin() + static_cast<std::ptrdiff_t>(n));
     const auto at = [&](double q) {
       return t_[std::min(n - 1, static_cast<std::size_t>(q * double(n)))];
     };
-    state.counters["med_us"] = at(0.5);
-    state.counters["p99_us"] = at(0.99);
-    state.counters["mean_us"] = sum / double(n);  // a whole pass ÷ its QPs (steps)
+    state.counters[prefix + "med_us"] = at(0.5);
+    state.counters[prefix + "p99_us"] = at(0.99);
+    state.counters[prefix + "mean_us"] = sum / double(n);  // a whole pass ÷ its QPs (steps)
     state.counters["clock_us"] = overhead_;
+    return sum / double(n);
+  }
+  double median() {
+    const std::size_t n = std::min(next_, t_.size());
+    if (n == 0) return 0;
+    std::vector<double> v(t_.begin(), t_.begin() + static_cast<std::ptrdiff_t>(n));
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(n / 2), v.end());
+    return v[n / 2];
   }
 
  private:
@@ -230,7 +240,7 @@ void model_update(benchmark::State& state, const Problem& p) {
 
 // TrackingMpc::step(y, r) on a design whose QP is the problem's (same horizons, limits and an
 // equivalent cost), in closed loop with the linear plant: the estimator's correction, the
-// target, the Controller's step and the estimator's prediction. Compare med_us with P*/step.
+// target, the Controller's step and the estimator's prediction (see tracking_step below).
 struct TrackingCase {
   dmpc::TrackingDesign<double> design;
   Mat Phi, Gamma, C;
@@ -271,14 +281,22 @@ TrackingCase tracking_p3() {
   d.state_limits(-4.0, 4.0);
   return {d, model.Phi(), model.Gamma(), model.C(), Vec::Zero(12), Vec::Zero(12), 100};
 }
+// Each pass: the closed loop of TrackingMpc::step (timed: med_us, p99_us, mean_us), then the
+// inner Controller — a copy of controller() taken before the first step — stepped on the very
+// QPs of that pass, the (prediction_state(), cost_reference()) of each step (timed: inner_med_us,
+// inner_p99_us, inner_mean_us). per_inner_med / per_inner_mean = tracking ÷ inner: the layer's
+// cost (estimator, target, z) on the same QP. The two alternate pass by pass (milliseconds), so
+// a change of this shared machine's speed, which lasts seconds, cancels in the ratio.
 void tracking_step(benchmark::State& state, const TrackingCase& tc) {
   const auto w = dmpc_bench::masses_disturbance(tc.steps);
-  Timings t(std::size_t(tc.steps));
+  Timings t(std::size_t(tc.steps)), ti(std::size_t(tc.steps));
   Vec x(tc.x0.size()), y(tc.C.rows()), xn(tc.x0.size());
-  long long failed = 0, steps = 0;
+  std::vector<Vec> z(std::size_t(tc.steps)), ref(std::size_t(tc.steps));
+  long long failed = 0, steps = 0, differ = 0;
   std::size_t bytes = 0;
   for (auto _ : state) {
     dmpc::TrackingMpc<double> mpc(tc.design);
+    auto inner = mpc.controller();
     bytes = mpc.memory_bytes();
     x = tc.x0;
     for (int k = 0; k < tc.steps; ++k) {
@@ -287,50 +305,24 @@ void tracking_step(benchmark::State& state, const TrackingCase& tc) {
       t.time([&] { st = mpc.step(y, tc.r); });
       failed += st != dmpc::QpStatus::optimal;
       ++steps;
+      z[std::size_t(k)] = mpc.prediction_state();
+      ref[std::size_t(k)] = mpc.cost_reference();
       xn.noalias() = tc.Phi * x;
       xn.noalias() += tc.Gamma * mpc.input();
       if (x.size() == 12) xn += w[std::size_t(k)];  // P3's velocity disturbance
       x.swap(xn);
     }
+    const Vec u_last = mpc.input();
+    for (std::size_t k = 0; k < z.size(); ++k) ti.time([&] { inner.step(z[k], ref[k]); });
+    differ += inner.input() != u_last;  // the same QPs: the same last input, bitwise
   }
-  t.report(state);
+  const double mean = t.report(state), inner_mean = ti.report(state, "inner_");
+  const double med = t.median(), inner_med = ti.median();
+  state.counters["per_inner_med"] = inner_med > 0 ? med / inner_med : 0;
+  state.counters["per_inner_mean"] = inner_mean > 0 ? mean / inner_mean : 0;
   state.counters["not_optimal"] = double(failed) / double(std::max(1LL, steps));
+  state.counters["replay_differs"] = double(differ);
   state.counters["bytes"] = double(bytes);
-}
-
-// The denominator of the tracking layer's overhead: the inner Controller of TrackingMpc (a copy
-// taken before the first step) stepped on the very QPs that tracking_step solves — the
-// (prediction_state(), cost_reference()) of each step, recorded in one closed-loop run.
-// tracking_step ÷ tracking_inner_step is the layer's cost (estimator, target, z) on the same QP.
-void tracking_inner_step(benchmark::State& state, const TrackingCase& tc) {
-  const auto w = dmpc_bench::masses_disturbance(tc.steps);
-  dmpc::TrackingMpc<double> mpc(tc.design);
-  const auto inner0 = mpc.controller();
-  std::vector<Vec> z, ref;
-  Vec x = tc.x0, y(tc.C.rows()), xn(tc.x0.size());
-  for (int k = 0; k < tc.steps; ++k) {
-    y.noalias() = tc.C * x;
-    mpc.step(y, tc.r);
-    z.push_back(mpc.prediction_state());
-    ref.push_back(mpc.cost_reference());
-    xn.noalias() = tc.Phi * x;
-    xn.noalias() += tc.Gamma * mpc.input();
-    if (x.size() == 12) xn += w[std::size_t(k)];
-    x.swap(xn);
-  }
-  Timings t(std::size_t(tc.steps));
-  long long failed = 0, steps = 0;
-  for (auto _ : state) {
-    auto c = inner0;
-    for (std::size_t k = 0; k < z.size(); ++k) {
-      dmpc::QpStatus st = dmpc::QpStatus::not_run;
-      t.time([&] { st = c.step(z[k], ref[k]); });
-      failed += st != dmpc::QpStatus::optimal;
-      ++steps;
-    }
-  }
-  t.report(state);
-  state.counters["not_optimal"] = double(failed) / double(std::max(1LL, steps));
 }
 
 // P3 with horizon T = state.range(0): per-step time (counters), construction time (µs, median
@@ -400,18 +392,6 @@ void register_all() {
   benchmark::RegisterBenchmark("P3/tracking_step", [](benchmark::State& s) {
     static const TrackingCase tc = tracking_p3();
     tracking_step(s, tc);
-  });
-  benchmark::RegisterBenchmark("P1/tracking_inner_step", [](benchmark::State& s) {
-    static const TrackingCase tc = tracking_p1();
-    tracking_inner_step(s, tc);
-  });
-  benchmark::RegisterBenchmark("P2/tracking_inner_step", [](benchmark::State& s) {
-    static const TrackingCase tc = tracking_p2();
-    tracking_inner_step(s, tc);
-  });
-  benchmark::RegisterBenchmark("P3/tracking_inner_step", [](benchmark::State& s) {
-    static const TrackingCase tc = tracking_p3();
-    tracking_inner_step(s, tc);
   });
   benchmark::RegisterBenchmark("P3/scaling", p3_scaling)
       ->Arg(10)

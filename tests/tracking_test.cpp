@@ -202,13 +202,19 @@ TEST(TrackingMpc, NonSquareTargetRespectsInputLimits) {
   EXPECT_NEAR(x, 1.0, 1e-8);
 }
 
+// A stable two-state plant with a measured disturbance entering through B_v (x⁺ = Φx + Γu + B_v v).
+struct DisturbedPlant {
+  MatrixXd Phi = (MatrixXd(2, 2) << 0.8, 0.1, 0.0, 0.9).finished();
+  MatrixXd Gamma = (MatrixXd(2, 1) << 0.0, 0.3).finished();
+  MatrixXd C = (MatrixXd(1, 2) << 1.0, 0.0).finished();
+  MatrixXd Bv = (MatrixXd(2, 1) << 0.3, 0.0).finished();
+};
+
 // A measured disturbance is rejected by feedforward (smaller peak than with feedback only),
 // and with preview the controller acts before the disturbance arrives.
 TEST(TrackingMpc, MeasuredDisturbanceFeedforwardAndPreview) {
-  const MatrixXd Phi = (MatrixXd(2, 2) << 0.8, 0.1, 0.0, 0.9).finished();
-  const MatrixXd Gamma = (MatrixXd(2, 1) << 0.0, 0.3).finished();
-  const MatrixXd C = (MatrixXd(1, 2) << 1.0, 0.0).finished();
-  const MatrixXd Bv = (MatrixXd(2, 1) << 0.3, 0.0).finished();
+  const DisturbedPlant pl;
+  const MatrixXd &Phi = pl.Phi, &Gamma = pl.Gamma, &C = pl.C, &Bv = pl.Bv;
   const dmpc::DiscreteModel<double> model(Phi, Gamma, C);
   const Index Np = 12;
   auto run = [&](int mode) {  // 0: unmeasured, 1: measured, 2: measured with preview
@@ -250,10 +256,8 @@ TEST(TrackingMpc, MeasuredDisturbanceFeedforwardAndPreview) {
 // measured disturbances and a reference preview, input limits active — and z's blocks are the
 // estimates, the previous input and the constant 1, the reference blocks [r_j; u_s; 0].
 TEST(TrackingMpc, InnerQpIsReproducibleFromPredictionStateAndCostReference) {
-  const MatrixXd Phi = (MatrixXd(2, 2) << 0.8, 0.1, 0.0, 0.9).finished();
-  const MatrixXd Gamma = (MatrixXd(2, 1) << 0.0, 0.3).finished();
-  const MatrixXd C = (MatrixXd(1, 2) << 1.0, 0.0).finished();
-  const MatrixXd Bv = (MatrixXd(2, 1) << 0.3, 0.0).finished();
+  const DisturbedPlant pl;
+  const MatrixXd &Phi = pl.Phi, &Gamma = pl.Gamma, &C = pl.C, &Bv = pl.Bv;
   const dmpc::DiscreteModel<double> model(Phi, Gamma, C);
   const Index Np = 8, n = 2, m = 1, p = 1;
   for (const bool preview : {false, true}) {

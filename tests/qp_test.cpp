@@ -1332,10 +1332,11 @@ std::string check_status(const BatteryQp& bq, const Solver& s, QpStatus st, Batt
     if (k.dual_infeasibility > 1e-9) return "optimal with a negative multiplier";
     // Stationarity and the sign of the multipliers relative as kkt_residuals_relative; the rows
     // (and so complementarity) by the per-row promise above, which is what rounding allows.
-    // Where H U cancels (nearly flat directions of H) the solver may accept, after its repairs,
-    // the rounding level of H U, 16 eps |H|inf |U|inf (DualActiveSetSettings::kkt_tolerance):
-    // such solves are counted, and must meet that level as evaluated here (twice the solver's
-    // floor: this evaluation rounds as well).
+    // Where H U or A_eq'lambda cancel (nearly flat directions of H, nearly dependent equality
+    // rows) the solver may accept, after its repairs, the rounding level of those terms,
+    // 16 eps (|H|inf |U|inf + max_j (|A_eq|'|lambda|)_j)
+    // (DualActiveSetSettings::kkt_tolerance): such solves are counted, and must meet that level
+    // as evaluated here (twice the solver's floor: this evaluation rounds as well).
     if (std::max(k.stationarity, k.dual_infeasibility) > 1e-9) {
       if (k.dual_infeasibility > 1e-9) return "optimal with relative KKT " + describe(k);
       const Vec g = q.H * s.solution() + q.f + q.A.transpose() * s.multipliers() +
@@ -1344,8 +1345,9 @@ std::string check_status(const BatteryQp& bq, const Solver& s, QpStatus st, Batt
                                  inf_norm(q.A.transpose() * s.multipliers()),
                                  inf_norm(q.Aeq.transpose() * s.eq_multipliers())});
       const double hinf = q.H.cwiseAbs().rowwise().sum().maxCoeff();
+      const double terms = inf_norm(q.Aeq.cwiseAbs().transpose() * s.eq_multipliers().cwiseAbs());
       const double floor =
-          32 * std::numeric_limits<double>::epsilon() * hinf * inf_norm(s.solution());
+          32 * std::numeric_limits<double>::epsilon() * (hinf * inf_norm(s.solution()) + terms);
       if (inf_norm(g) > 1e-9 * S + floor) return "optimal with relative KKT " + describe(k);
       ++c.at_rounding_level;
     }

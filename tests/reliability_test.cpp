@@ -1083,6 +1083,30 @@ TEST(FuzzRegression, CancellingHessianProductReproducer) {
   EXPECT_EQ(o.other, 0);
 }
 
+// tests/fuzz/corpus/finding_nearly_dependent_terminal_rows (fuzzer, CI run at 781ac33,
+// invariant 7): a terminal-state constraint with Nu·m = n = 4, so U is fixed by four equality
+// rows whose singular values reach 1.5e-8 (cond 6e8, cond(H) = 43). The multipliers are 5e9
+// and A_eq'λ cancels to |HU + f| = 227: no evaluation of the stationarity residual resolves less
+// than its rounding (≈ 1e-6 here, 4e-9 relative), which the exact solver's rounding-level check
+// left out (`inaccurate`). Now that check counts the rounding of A_eq'λ, as of H U.
+TEST(FuzzRegression, NearlyDependentTerminalRowsAreOptimal) {
+  const dmpc_fuzz::Outcome o = replay(
+      {17,  44,  147, 244, 237, 237, 237, 237, 237, 237, 0,   87,  14,  128, 112, 149, 123, 166,
+       132, 214, 67,  31,  181, 234, 215, 66,  43,  77,  9,   225, 93,  2,   76,  88,  72,  242,
+       61,  31,  166, 247, 54,  29,  127, 97,  254, 255, 255, 255, 255, 255, 255, 255, 141, 71,
+       222, 99,  108, 14,  128, 112, 149, 123, 166, 132, 214, 67,  31,  181, 234, 215, 66,  43,
+       77,  9,   225, 93,  2,   76,  88,  72,  242, 61,  31,  166, 247, 54,  29,  127, 97,  254,
+       255, 255, 255, 255, 255, 255, 255, 141, 21,  50,  231, 14,  32,  226, 166, 102, 141, 231,
+       244, 126, 132, 103, 229, 70,  213, 62,  200, 226, 161, 37,  123, 219, 37,  108, 155, 62,
+       79,  187, 73,  129, 70,  239, 112, 48,  203, 249, 83,  114, 82,  220, 206, 173, 215, 100,
+       182, 163, 47,  187, 9,   173, 234, 93,  9,   237, 233, 237, 237, 237, 237, 237, 237, 237,
+       237, 237, 237, 196, 169, 151, 32,  43,  53,  237, 237, 237, 106, 92,  52,  32,  117});
+  EXPECT_TRUE(o.failure.empty()) << o.failure;
+  EXPECT_TRUE(o.built);
+  EXPECT_GT(o.optimal, 0);
+  EXPECT_EQ(o.other, 0);
+}
+
 // A bounded in-suite fuzz: 150 deterministic pseudo-random inputs through the fuzzer's own
 // invariants (so the suite checks them without clang/libFuzzer). The known finding of
 // LimitMinPlusInfOrMaxMinusInfIsRejected is tracked there, not here.

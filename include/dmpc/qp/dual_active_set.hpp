@@ -61,8 +61,10 @@ struct DualActiveSetSettings {
   Scalar primal_tolerance = detail::default_primal_tolerance<Scalar>();
   /// Relative tolerance of the checks made before `optimal` is returned: stationarity
   /// |HU + f + A'mu + A_eq'lambda|inf <= kkt_tolerance * S (once refinement, refactoring and a
-  /// cold restart cannot reach that: <= kkt_tolerance * S + 16 eps |H|inf |U|inf, the rounding
-  /// level of H U, whose terms cancel on nearly flat directions of H) and every multiplier
+  /// cold restart cannot reach that: <= kkt_tolerance * S + 16 eps (|H|inf |U|inf +
+  /// max_j (|A_eq|'|lambda|)_j), the rounding level of H U and of A_eq'lambda, whose terms
+  /// cancel on nearly flat directions of H or on nearly dependent equality rows) and every
+  /// multiplier
   /// mu_i |a_i| >= -kkt_tolerance * S, with S = max(|HU|inf, |f|inf, |A'mu|inf,
   /// |A_eq'lambda|inf) (the size of the terms that cancel, as in kkt_residuals_relative). Also the
   /// relative margin an infeasibility certificate must have (see infeasibility_certificate()).
@@ -1280,12 +1282,23 @@ class DualActiveSetSolver {
     for (Eigen::Index k = qe_; k < q_; ++k)
       if (!(u_(k) * nrm_(active_(k)) >= -ktol * S)) return Check::dual;
     // H U itself is formed to 16 eps |H|inf |U|inf at best (its terms cancel when the optimum
-    // sits in a nearly flat direction of H, e.g. H = [1e6 + a, 1e6; 1e6, 1e6 + b]).
+    // sits in a nearly flat direction of H, e.g. H = [1e6 + a, 1e6; 1e6, 1e6 + b]), and A_eq'lambda
+    // to 16 eps max_j (|A_eq|'|lambda|)_j (its terms cancel when the equality rows are nearly
+    // dependent: multipliers of 5e9 on a terminal constraint whose rows have cond 6e8, a fuzz
+    // finding). Only the equalities' term: their multipliers are fixed by the data, while an
+    // inequality's could be inflated by a wrong working set (rows of norm 7e21 beside a slack,
+    // FuzzRegression.BadlyScaledSoftQpGetsAClearStatus), which this floor must not excuse.
     Scalar gfloor = 0;
     if (at_rounding_level) {
-      Scalar umax = 0;
+      Scalar umax = 0, amax = 0;
       for (Eigen::Index j = 0; j < n_; ++j) umax = std::max(umax, std::abs(U_(j)));
-      gfloor = Scalar(16) * Eigen::NumTraits<Scalar>::epsilon() * hrow_ * umax;
+      if (qe_ > 0) {
+        w_.setZero();  // |A_eq|'|lambda| (w_ is free after S and G)
+        for (Eigen::Index k = 0; k < qe_; ++k)
+          for (Eigen::Index j = 0; j < n_; ++j) w_(j) += std::abs(u_(k) * Aeq_(active_(k), j));
+        for (Eigen::Index j = 0; j < n_; ++j) amax = std::max(amax, w_(j));
+      }
+      gfloor = Scalar(16) * Eigen::NumTraits<Scalar>::epsilon() * (hrow_ * umax + amax);
     }
     if (!(G <= ktol * S + gfloor)) return Check::stationarity;
     return Check::ok;

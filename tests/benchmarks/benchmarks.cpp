@@ -190,17 +190,40 @@ void dual_gradient(benchmark::State& state, const Problem& p) {
 }
 
 // Controller::step(x_k, r): f and b update, solve, first block applied.
+// With `with_solve`, each pass is followed by a copy of the Controller's solver, taken at the
+// start of the pass, solving that pass's QPs (the f and b each step formed): solve_med_us,
+// solve_p99_us, solve_mean_us, and per_solve_med / per_solve_mean = step ÷ solve, the step's own
+// cost (issue 14's target: ≤ 1.15). The two alternate pass by pass, so a change of this shared
+// machine's speed (it lasts seconds) cancels in the ratio; replay_differs counts passes whose
+// last solution differs from the step's (0: the same QPs, the same warm starts).
 template <typename Problem>
-void full_step(benchmark::State& state, const Problem& p) {
+void full_step(benchmark::State& state, const Problem& p, bool with_solve = true) {
   auto c = p.controller();
-  Timings t(p.x.size());
-  for (auto _ : state)
-    for (const auto& x : p.x) {
-      t.time([&] { c.step(x, p.r); });
+  Timings t(p.x.size()), ts(p.x.size());
+  std::vector<Vec> f(p.x.size()), b(p.x.size());
+  long long differ = 0;
+  for (auto _ : state) {
+    auto s = c.solver();  // its warm start is the step's at this point
+    for (std::size_t k = 0; k < p.x.size(); ++k) {
+      t.time([&] { c.step(p.x[k], p.r); });
       benchmark::DoNotOptimize(c.input().data());
+      if (with_solve) {
+        f[k] = c.f();
+        b[k] = c.b();
+      }
     }
-  t.report(state);
+    if (!with_solve) continue;
+    for (std::size_t k = 0; k < p.x.size(); ++k) ts.time([&] { s.solve(f[k], b[k]); });
+    differ += s.solution() != c.solver().solution();
+  }
+  const double mean = t.report(state);
   state.counters["bytes"] = double(c.memory_bytes());
+  if (!with_solve) return;
+  const double solve_mean = ts.report(state, "solve_");
+  const double med = t.median(), solve_med = ts.median();
+  state.counters["per_solve_med"] = solve_med > 0 ? med / solve_med : 0;
+  state.counters["per_solve_mean"] = solve_mean > 0 ? mean / solve_mean : 0;
+  state.counters["replay_differs"] = double(differ);
 }
 
 template <typename Problem>
@@ -337,7 +360,7 @@ void p3_scaling(benchmark::State& state) {
     build.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
   }
   std::sort(build.begin(), build.end());
-  full_step(state, p);
+  full_step(state, p, false);
   state.counters["construct_us"] = build[build.size() / 2];
 }
 

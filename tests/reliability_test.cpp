@@ -986,6 +986,15 @@ dmpc_fuzz::Outcome replay(std::initializer_list<std::uint8_t> bytes) {
   const std::vector<std::uint8_t> v(bytes);
   return dmpc_fuzz::run_one(v.data(), v.size());
 }
+// A replayed finding that is fixed: no invariant violated, the controller built, at least one
+// step `optimal` and no step with another status.
+::testing::AssertionResult optimal_run(const dmpc_fuzz::Outcome& o) {
+  if (!o.failure.empty()) return ::testing::AssertionFailure() << o.failure;
+  if (!o.built) return ::testing::AssertionFailure() << "the controller was not built";
+  if (o.optimal <= 0) return ::testing::AssertionFailure() << "no step was optimal";
+  if (o.other != 0) return ::testing::AssertionFailure() << o.other << " step(s) ended otherwise";
+  return ::testing::AssertionSuccess();
+}
 // Replays each input: no invariant violated, the controller built.
 void expect_clean_replays(std::initializer_list<std::vector<std::uint8_t>> inputs) {
   for (const std::vector<std::uint8_t>& bytes : inputs) {
@@ -1057,10 +1066,7 @@ TEST(FuzzRegression, InputsPinnedAtZeroReproducer) {
               143, 241, 132, 99,  176, 228, 178, 186, 41,  112, 52,  116, 240, 100, 172, 104,
               247, 0,   245, 176, 43,  61,  198, 102, 244, 91,  222, 170, 44,  202, 237, 205,
               43,  81,  87,  65,  14,  77,  238, 74,  242, 179, 79,  67,  10,  7,   52});
-  EXPECT_TRUE(o.failure.empty()) << o.failure;
-  EXPECT_TRUE(o.built);
-  EXPECT_GT(o.optimal, 0);
-  EXPECT_EQ(o.other, 0);
+  EXPECT_TRUE(optimal_run(o));
 }
 
 // tests/fuzz/corpus/finding_cancelling_hessian_product (fuzzer, seed 7, invariant 7): f = 0
@@ -1077,10 +1083,7 @@ TEST(FuzzRegression, CancellingHessianProductReproducer) {
        243, 125, 228, 54,  221, 253, 201, 157, 110, 117, 175, 101, 71,  207, 177, 27,  66,  7,
        36,  130, 220, 83,  28,  43,  195, 144, 124, 150, 23,  235, 94,  80,  137, 228, 1,   198,
        134, 186, 168, 165, 125, 17,  158, 111, 182, 93,  0});
-  EXPECT_TRUE(o.failure.empty()) << o.failure;
-  EXPECT_TRUE(o.built);
-  EXPECT_GT(o.optimal, 0);
-  EXPECT_EQ(o.other, 0);
+  EXPECT_TRUE(optimal_run(o));
 }
 
 // tests/fuzz/corpus/finding_nearly_dependent_terminal_rows (fuzzer, CI run at 781ac33,
@@ -1101,10 +1104,7 @@ TEST(FuzzRegression, NearlyDependentTerminalRowsAreOptimal) {
        79,  187, 73,  129, 70,  239, 112, 48,  203, 249, 83,  114, 82,  220, 206, 173, 215, 100,
        182, 163, 47,  187, 9,   173, 234, 93,  9,   237, 233, 237, 237, 237, 237, 237, 237, 237,
        237, 237, 237, 196, 169, 151, 32,  43,  53,  237, 237, 237, 106, 92,  52,  32,  117});
-  EXPECT_TRUE(o.failure.empty()) << o.failure;
-  EXPECT_TRUE(o.built);
-  EXPECT_GT(o.optimal, 0);
-  EXPECT_EQ(o.other, 0);
+  EXPECT_TRUE(optimal_run(o));
 }
 
 // A bounded in-suite fuzz: 150 deterministic pseudo-random inputs through the fuzzer's own

@@ -19,6 +19,7 @@
 #include <algorithm>
 #include <chrono>
 #include <map>
+#include <optional>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -94,28 +95,25 @@ class Timings {
     t_[next_++ % t_.size()] =
         std::chrono::duration<double, std::micro>(t1 - t0).count() - overhead_;
   }
-  // Counters <prefix>med_us, <prefix>p99_us, <prefix>mean_us (and clock_us); returns the mean.
-  double report(benchmark::State& state, const std::string& prefix = "") {
+  struct Stats {
+    double med = 0, mean = 0;
+  };
+  // Counters <prefix>med_us, <prefix>p99_us, <prefix>mean_us (and clock_us); returns med, mean.
+  Stats report(benchmark::State& state, const std::string& prefix = "") {
     const std::size_t n = std::min(next_, t_.size());
-    if (n == 0) return 0;
+    if (n == 0) return {};
     double sum = 0;
     for (std::size_t i = 0; i < n; ++i) sum += t_[i];
     std::sort(t_.begin(), t_.begin() + static_cast<std::ptrdiff_t>(n));
     const auto at = [&](double q) {
       return t_[std::min(n - 1, static_cast<std::size_t>(q * double(n)))];
     };
-    state.counters[prefix + "med_us"] = at(0.5);
+    const Stats st{at(0.5), sum / double(n)};  // the mean: a whole pass ÷ its QPs (steps)
+    state.counters[prefix + "med_us"] = st.med;
     state.counters[prefix + "p99_us"] = at(0.99);
-    state.counters[prefix + "mean_us"] = sum / double(n);  // a whole pass ÷ its QPs (steps)
+    state.counters[prefix + "mean_us"] = st.mean;
     state.counters["clock_us"] = overhead_;
-    return sum / double(n);
-  }
-  double median() {
-    const std::size_t n = std::min(next_, t_.size());
-    if (n == 0) return 0;
-    std::vector<double> v(t_.begin(), t_.begin() + static_cast<std::ptrdiff_t>(n));
-    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(n / 2), v.end());
-    return v[n / 2];
+    return st;
   }
 
  private:
@@ -203,7 +201,8 @@ void full_step(benchmark::State& state, const Problem& p, bool with_solve = true
   std::vector<Vec> f(p.x.size()), b(p.x.size());
   long long differ = 0;
   for (auto _ : state) {
-    auto s = c.solver();  // its warm start is the step's at this point
+    std::optional<std::decay_t<decltype(c.solver())>> s;
+    if (with_solve) s.emplace(c.solver());  // its warm start is the step's at this point
     for (std::size_t k = 0; k < p.x.size(); ++k) {
       t.time([&] { c.step(p.x[k], p.r); });
       benchmark::DoNotOptimize(c.input().data());
@@ -213,16 +212,15 @@ void full_step(benchmark::State& state, const Problem& p, bool with_solve = true
       }
     }
     if (!with_solve) continue;
-    for (std::size_t k = 0; k < p.x.size(); ++k) ts.time([&] { s.solve(f[k], b[k]); });
-    differ += s.solution() != c.solver().solution();
+    for (std::size_t k = 0; k < p.x.size(); ++k) ts.time([&] { s->solve(f[k], b[k]); });
+    differ += s->solution() != c.solver().solution();
   }
-  const double mean = t.report(state);
+  const auto step = t.report(state);
   state.counters["bytes"] = double(c.memory_bytes());
   if (!with_solve) return;
-  const double solve_mean = ts.report(state, "solve_");
-  const double med = t.median(), solve_med = ts.median();
-  state.counters["per_solve_med"] = solve_med > 0 ? med / solve_med : 0;
-  state.counters["per_solve_mean"] = solve_mean > 0 ? mean / solve_mean : 0;
+  const auto solve = ts.report(state, "solve_");
+  state.counters["per_solve_med"] = solve.med > 0 ? step.med / solve.med : 0;
+  state.counters["per_solve_mean"] = solve.mean > 0 ? step.mean / solve.mean : 0;
   state.counters["replay_differs"] = double(differ);
 }
 
@@ -339,10 +337,9 @@ void tracking_step(benchmark::State& state, const TrackingCase& tc) {
     for (std::size_t k = 0; k < z.size(); ++k) ti.time([&] { inner.step(z[k], ref[k]); });
     differ += inner.input() != u_last;  // the same QPs: the same last input, bitwise
   }
-  const double mean = t.report(state), inner_mean = ti.report(state, "inner_");
-  const double med = t.median(), inner_med = ti.median();
-  state.counters["per_inner_med"] = inner_med > 0 ? med / inner_med : 0;
-  state.counters["per_inner_mean"] = inner_mean > 0 ? mean / inner_mean : 0;
+  const auto step = t.report(state), in = ti.report(state, "inner_");
+  state.counters["per_inner_med"] = in.med > 0 ? step.med / in.med : 0;
+  state.counters["per_inner_mean"] = in.mean > 0 ? step.mean / in.mean : 0;
   state.counters["not_optimal"] = double(failed) / double(std::max(1LL, steps));
   state.counters["replay_differs"] = double(differ);
   state.counters["bytes"] = double(bytes);

@@ -111,6 +111,34 @@ foreach(_probe controller_probe unconstrained_probe)
   add_test(NAME compile_cost.${_probe} COMMAND ${_probe})
 endforeach()
 
+# Separate compilation (include/dmpc/instantiate.hpp): the instantiation unit, compiled once;
+# the consumer file of consumer.warnings built against it with DMPC_SEPARATE_COMPILATION (every
+# extern declaration it reaches must match its definition, the program must link and run), and
+# the probe's object checked with nm: the cores are referenced, not compiled, in the user's unit.
+# Not under the sanitizers: the same code as the header-only build, only compiled elsewhere.
+if(NOT DMPC_SANITIZE)
+  add_library(dmpc_instances OBJECT separate/instances.cpp)
+  target_link_libraries(dmpc_instances PRIVATE dmpc::dmpc)
+  target_compile_definitions(dmpc_instances PRIVATE DMPC_SEPARATE_COMPILATION)
+  dmpc_project_warnings(dmpc_instances)
+  add_executable(separate_consumer consumer/consumer.cpp $<TARGET_OBJECTS:dmpc_instances>)
+  target_link_libraries(separate_consumer PRIVATE dmpc::dmpc)
+  target_compile_definitions(separate_consumer PRIVATE DMPC_SEPARATE_COMPILATION)
+  dmpc_project_warnings(separate_consumer)
+  add_test(NAME separate_compilation.consumer COMMAND separate_consumer)
+  if(CMAKE_NM)
+    add_test(NAME separate_compilation.extern
+             COMMAND ${CMAKE_COMMAND} -DCXX=${CMAKE_CXX_COMPILER} -DNM=${CMAKE_NM}
+                     -DINCLUDE=${PROJECT_SOURCE_DIR}/include
+                     -DEIGEN=$<TARGET_PROPERTY:Eigen3::Eigen,INTERFACE_INCLUDE_DIRECTORIES>
+                     -DSOURCE=${PROJECT_SOURCE_DIR}/tools/compile_cost/controller_probe.cpp
+                     "-DINSTANCES=$<TARGET_OBJECTS:dmpc_instances>"
+                     -DWORK=${CMAKE_CURRENT_BINARY_DIR}/separate_extern
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/separate/check.cmake)
+    set_tests_properties(separate_compilation.extern PROPERTIES TIMEOUT 600)
+  endif()
+endif()
+
 # Consuming dmpc: installed + find_package, and add_subdirectory.
 add_test(NAME package.find_package
          COMMAND ${CMAKE_COMMAND} -DMODE=install -DDMPC_BUILD=${PROJECT_BINARY_DIR}

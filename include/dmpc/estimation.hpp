@@ -754,4 +754,10 @@ class MeasuredState : public detail::EstimatorCore<Scalar> {
   }
 };
 
+// Compiled once for double under DMPC_SEPARATE_COMPILATION (detail/instantiation.hpp).
+// clang-format off
+DMPC_EXTERN_TEMPLATE(void detail::product_into<double>(MatrixX<double>&, const MatrixX<double>&, const MatrixX<double>&, bool, double, bool, VectorX<double>&))
+DMPC_EXTERN_TEMPLATE(void detail::check_estimator_model<double>(const MatrixX<double>&, const MatrixX<double>&, const MatrixX<double>&, const std::string&))
+// clang-format on
+
 }  // namespace dmpc

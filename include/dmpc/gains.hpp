@@ -342,4 +342,12 @@ class UnconstrainedMpc {
   Vector e_;
 };
 
+// Compiled once for double under DMPC_SEPARATE_COMPILATION (detail/instantiation.hpp).
+// clang-format off
+DMPC_EXTERN_TEMPLATE(void detail::weighted_transpose_into<double>(const MatrixX<double>&, const MatrixX<double>&, Index, MatrixX<double>&))
+DMPC_EXTERN_TEMPLATE(void detail::stacked_weight_into<double>(const MatrixX<double>&, Index, MatrixX<double>&))
+DMPC_EXTERN_TEMPLATE(void detail::check_condensed_hessian<double>(bool, const MatrixX<double>&, const MatrixX<double>&, const char*, const char*))
+DMPC_EXTERN_TEMPLATE(MatrixX<double> detail::checked_condensed_factor<double>(const MatrixX<double>&, const char*, const char*))
+// clang-format on
+
 }  // namespace dmpc

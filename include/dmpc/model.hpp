@@ -221,4 +221,9 @@ Eigen::Matrix<Scalar, detail::add_sizes(N, P), 1> augmented_state(
   return xa;
 }
 
+// Compiled once for double under DMPC_SEPARATE_COMPILATION (detail/instantiation.hpp).
+// clang-format off
+DMPC_EXTERN_TEMPLATE(MatrixX<double> detail::zoh_exponential<double>(const MatrixX<double>&, const MatrixX<double>&, double))
+// clang-format on
+
 }  // namespace dmpc

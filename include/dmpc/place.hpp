@@ -581,4 +581,11 @@ Eigen::Matrix<typename DA::Scalar, DB::ColsAtCompileTime, DA::ColsAtCompileTime>
   return place_detailed(A, B, p, options).K;
 }
 
+// Compiled once for double under DMPC_SEPARATE_COMPILATION (detail/instantiation.hpp).
+// clang-format off
+DMPC_EXTERN_TEMPLATE(PlaceResult<double> detail::place_impl<double>(const MatrixX<double>&, const MatrixX<double>&, const VectorX<std::complex<double>>&, const PlaceOptions&, const PlaceNames&))
+DMPC_EXTERN_TEMPLATE(PlaceResult<double> detail::place_in_double<double>(const MatrixX<double>&, const MatrixX<double>&, const VectorX<std::complex<double>>&, const PlaceOptions&, const PlaceNames&))
+DMPC_EXTERN_TEMPLATE(ControllabilityReport<double> detail::report_in_double<double>(const MatrixX<double>&, const MatrixX<double>&))
+// clang-format on
+
 }  // namespace dmpc

@@ -170,4 +170,10 @@ Prediction<Scalar, N> predict_auxiliary(const DiscreteModel<Scalar, N, M, P>& mo
   return predict_map(model, c_z, Np, Nu);
 }
 
+// Compiled once for double under DMPC_SEPARATE_COMPILATION (detail/instantiation.hpp).
+// clang-format off
+DMPC_EXTERN_TEMPLATE(void detail::predict_map_impl<double>(const MatrixX<double>&, const MatrixX<double>&, const MatrixX<double>&, Index, Index, MatrixX<double>&, MatrixX<double>&))
+DMPC_EXTERN_TEMPLATE(void detail::predict_map_into<double>(const Eigen::Ref<const MatrixX<double>>&, const Eigen::Ref<const MatrixX<double>>&, const Eigen::Ref<const MatrixX<double>>&, Index, Index, Eigen::Ref<MatrixX<double>>, Eigen::Ref<MatrixX<double>>, Eigen::Ref<MatrixX<double>>, Eigen::Ref<MatrixX<double>>, Eigen::Ref<MatrixX<double>>))
+// clang-format on
+
 }  // namespace dmpc

@@ -672,4 +672,10 @@ KalmanGains<typename DPhi::Scalar> dlqe(const Eigen::MatrixBase<DPhi>& Phi,
                                      MatrixX<Scalar>::Zero(G.cols(), C.rows()), false, "dlqe");
 }
 
+// Compiled once for double under DMPC_SEPARATE_COMPILATION (detail/instantiation.hpp).
+// clang-format off
+DMPC_EXTERN_TEMPLATE(DareSolution<double> detail::dare_core<double>(const MatrixX<double>&, const MatrixX<double>&, const MatrixX<double>&, const MatrixX<double>&, const MatrixX<double>&, bool, RiccatiNames, bool))
+DMPC_EXTERN_TEMPLATE(KalmanGains<double> detail::kalman_core<double>(const MatrixX<double>&, const MatrixX<double>&, const MatrixX<double>&, const MatrixX<double>&, const MatrixX<double>&, const MatrixX<double>&, bool, const std::string&))
+// clang-format on
+
 }  // namespace dmpc

@@ -4,6 +4,8 @@
 
 #include <Eigen/Core>
 
+#include "dmpc/detail/instantiation.hpp"
+
 namespace dmpc {
 
 /// Index type of every dimension (Eigen's).

@@ -97,4 +97,10 @@ MatrixX<typename Derived::Scalar> input_weight(const Eigen::MatrixBase<Derived>&
   return stack_weight(R, m, Nu, "R", true);
 }
 
+// Compiled once for double under DMPC_SEPARATE_COMPILATION (detail/instantiation.hpp).
+// clang-format off
+DMPC_EXTERN_TEMPLATE(void detail::check_weight_impl<double>(const MatrixX<double>&, Index, Index, const std::string&, bool))
+DMPC_EXTERN_TEMPLATE(MatrixX<double> detail::stack_weight_impl<double>(const MatrixX<double>&, Index, Index, const std::string&, bool))
+// clang-format on
+
 }  // namespace dmpc

@@ -585,4 +585,24 @@ Index row_rank(MatrixX<Scalar> A, Scalar threshold) {
 }
 
 }  // namespace detail
+
+// Compiled once for double under DMPC_SEPARATE_COMPILATION (detail/instantiation.hpp).
+// clang-format off
+DMPC_EXTERN_TEMPLATE(double detail::max_abs_row_sum<double>(const Eigen::Ref<const MatrixX<double>>&))
+DMPC_EXTERN_TEMPLATE(void detail::gemv_eigen<double, false>(Index, Index, const double*, Index, const double*, double*, bool, bool))
+DMPC_EXTERN_TEMPLATE(void detail::gemv_eigen<double, true>(Index, Index, const double*, Index, const double*, double*, bool, bool))
+DMPC_EXTERN_TEMPLATE(void detail::gemv_large<double>(Index, Index, const double*, Index, const double*, double*, double, bool))
+DMPC_EXTERN_TEMPLATE(void detail::gemv_t_large<double>(Index, Index, const double*, Index, const double*, double*, double, bool))
+DMPC_EXTERN_TEMPLATE(MatrixX<double> detail::multiply<double>(const MatrixX<double>&, const MatrixX<double>&))
+DMPC_EXTERN_TEMPLATE(bool detail::cholesky_in_place<double>(MatrixX<double>&))
+DMPC_EXTERN_TEMPLATE(void detail::solve_lower_in_place<double>(const MatrixX<double>&, MatrixX<double>&))
+DMPC_EXTERN_TEMPLATE(void detail::solve_lower_transpose_in_place<double>(const MatrixX<double>&, MatrixX<double>&))
+DMPC_EXTERN_TEMPLATE(bool detail::lu_solve_in_place<double>(MatrixX<double>&, MatrixX<double>&))
+DMPC_EXTERN_TEMPLATE(bool detail::lu_solve<double>(MatrixX<double>, MatrixX<double>&))
+DMPC_EXTERN_TEMPLATE(MatrixX<double> detail::expm<double>(const MatrixX<double>&))
+DMPC_EXTERN_TEMPLATE(VectorX<double> detail::symmetric_eigenvalues<double>(MatrixX<double>))
+DMPC_EXTERN_TEMPLATE(Eigen::Matrix<std::complex<double>, Dynamic, 1> detail::general_eigenvalues<double>(MatrixX<double>))
+DMPC_EXTERN_TEMPLATE(Index detail::row_rank<double>(MatrixX<double>, double))
+// clang-format on
+
 }  // namespace dmpc

@@ -110,5 +110,11 @@ VectorX<Scalar> least_squares(const MatrixX<Scalar>& A, const VectorX<Scalar>& b
   return multiply<Scalar>(f.V.leftCols(r), c);
 }
 
+// Compiled once for double under DMPC_SEPARATE_COMPILATION (detail/instantiation.hpp).
+// clang-format off
+DMPC_EXTERN_TEMPLATE(FullSvd<double> full_svd<double>(const MatrixX<double>&))
+DMPC_EXTERN_TEMPLATE(VectorX<double> least_squares<double>(const MatrixX<double>&, const VectorX<double>&, Index*))
+// clang-format on
+
 }  // namespace detail
 }  // namespace dmpc

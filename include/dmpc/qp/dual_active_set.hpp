@@ -167,181 +167,7 @@ class DualActiveSetSolver {
   /// - invalid_input: wrong size, NaN or infinite f / b_eq, NaN or -inf in b (the previous
   ///   solution and warm start are kept).
   QpStatus solve(const Eigen::Ref<const Vector>& f, const Eigen::Ref<const Vector>& b,
-                 const Eigen::Ref<const Vector>& b_eq) {
-    iterations_ = 0;
-    if (!valid_input(f, b, b_eq)) return status_ = QpStatus::invalid_input;
-    f_ = f;
-    b_ = b;
-    if (certified_) {
-      y_.setZero();
-      yeq_.setZero();
-      certified_ = false;
-    }
-    // Row tolerances: row_tolerance(), u_tolerance() (floor_, f_floor_ set by valid_input()).
-    if (eq_dependent_ && !dependent_equalities_consistent(b_eq)) return fail_infeasible();
-    if (!settings_.warm_start || !warm_valid_) {
-      cold_reset();
-    } else if (settings_.refresh_rotations > 0 &&
-               rotations_since_refresh_ >= settings_.refresh_rotations) {
-      rebuild_factorization();
-    }
-    const Scalar inf = std::numeric_limits<Scalar>::infinity();
-    reset_bw();
-    // Rows switched off (b = +inf) leave the warm working set.
-    for (Eigen::Index k = q_ - 1; k >= qe_; --k)
-      if (b_(active_(k)) == inf) drop(k, false);
-    start_from_working_set(b_eq);
-    bool refined = true;  // U, u_ freshly computed from the working set (no steps since)
-    // Rows found violated by the last full evaluation of A U; while one of them is still
-    // violated it is added next (any violated row keeps the method finite), so A U is evaluated
-    // in full only when the candidates are exhausted. Optimality is declared only after a full
-    // evaluation and the checks of verify().
-    Eigen::Index ncand = 0;
-    // One cold restart, for a warm start whose active rows lost accuracy or that reports
-    // infeasibility (see restart_cold).
-    bool can_restart = q_ > qe_;
-    int repairs = 0;  // verification failures repaired since the start or the cold restart
-    while (true) {
-      Eigen::Index p = -1;
-      Scalar sp = 0;  // violation of row p, tracked along the steps
-      if (ncand > 0) {
-        const Scalar tu = u_tolerance();
-        Scalar best = 0;
-        Eigen::Index kept = 0;
-        for (Eigen::Index c = 0; c < ncand; ++c) {
-          const Eigen::Index i = cand_(c);
-          if (is_active_[static_cast<std::size_t>(i)]) continue;
-          const Scalar v = row_times_U(i) - b_(i);
-          if (!(v > row_tolerance(i, tu))) continue;
-          cand_(kept++) = static_cast<int>(i);
-          const Scalar score = v * inv_norm_(i);
-          if (score > best) {
-            best = score;
-            p = i;
-            sp = v;
-          }
-        }
-        ncand = kept;
-      }
-      if (p < 0) {
-        // Most violated inactive row, by violation / |a_i| (active rows have bw_ = +inf), among
-        // those beyond their relative tolerance.
-        Scalar top = 0;
-        if (m_ > 0) {
-          if (k_ > 0) directions_times_U();
-          v_.tail(n_) = U_;
-          top = gather_violations(u_tolerance(), p, ncand);
-        }
-        if (!(top > Scalar(0))) {
-          // The inactive rows hold. The active ones are held as equalities by the factor, which
-          // on very ill-conditioned H (or after many updates from a warm start) may have lost
-          // the accuracy the tolerances promise: verify every condition; repair what fails
-          // (refinement, dropping a negative multiplier, refactoring) and evaluate A U again;
-          // after the repairs, once, a cold restart.
-          const Check c = verify(b_eq);
-          if (c == Check::ok) return finish(QpStatus::optimal);
-          if (repairs < 3) {
-            ++repairs;
-            repair(c, b_eq);
-            refined = true;
-            ncand = 0;
-            continue;
-          }
-          // Nothing left to try: the point is accepted if it is stationary to the rounding
-          // level of H U (see verify); otherwise it is not certified.
-          if (!can_restart)
-            return finish(verify(b_eq, true) == Check::ok ? QpStatus::optimal
-                                                          : QpStatus::inaccurate);
-          restart_cold(b_eq, can_restart, refined, ncand);
-          repairs = 0;
-          continue;
-        }
-        sp = s_(p);
-      }
-      Scalar up = 0;  // multiplier of row p accumulated by partial steps
-      J_times_row(p);
-      while (true) {
-        if (iterations_ >= settings_.max_iterations) return finish(QpStatus::max_iterations);
-        const Eigen::Index nq = n_ - q_;
-        const Scalar dep = settings_.dependency_tolerance;
-        // r = R^{-1} d1: rate at which the active multipliers decrease (set by is_dependent).
-        Scalar d2 = 0;
-        bool suspect = false;
-        bool dependent = is_dependent(&d2, &suspect);
-        // A row whose part outside the active span is at the rounding level of the combination
-        // (J'a_k is orthogonal to J2 only to the factor's rounding, times the coefficients c_k)
-        // is dependent when the full step it implies is absurd: sp / |d2| (its length in the H
-        // metric) beyond 1e4 times the scale of the problem there, |U|_H + |b_p| / |d| +
-        // |L^{-1} f| (fuzz, CI seed 1: exactly dependent output rows with |c| up to 8e3 showed
-        // |d2| = 8e-10 |d| and a step of 4e16 threw U to 5e7). A small step on the same
-        // evidence is taken (a nearly degenerate working set, |c| ~ 1e8 |d|: treating those
-        // rows as dependent made the method cycle, fuzz seed 7).
-        if (suspect) dependent = absurd_step(p, sp, d2);
-        // Entries of r at rounding level cannot block: they arise when a_p is a combination of
-        // active rows and would give absurd steps. The test is on r_k |a_k| (the rate of the
-        // force mu_k a_k), so that rows of very different norms are compared fairly.
-        Scalar t2 = inf;
-        Eigen::Index l = -1;
-        Scalar rmax = 0;
-        for (Eigen::Index k = 0; k < q_; ++k)
-          rmax = std::max(rmax, std::abs(r_(k)) * active_norm(k));
-        const Scalar rmin = dep * rmax;
-        for (Eigen::Index k = qe_; k < q_; ++k) {
-          if (r_(k) * active_norm(k) > rmin) {
-            const Scalar ratio = u_(k) / r_(k);
-            if (ratio < t2) {
-              t2 = ratio;
-              l = k;
-            }
-          }
-        }
-        const Scalar t1 = dependent ? inf : sp / d2;
-        if (!(t2 < inf) && !(t1 < inf)) {
-          // Row p cannot be added: a_p = N r with no active inequality able to give way, so
-          // y = e_p - r (on the active rows) is a Farkas certificate if it passes its test.
-          // Before reporting, remove the rounding that the steps accumulated in U (large steps
-          // on ill-conditioned data) and look again; a warm start on extremely ill-conditioned
-          // data can also fake infeasibility: look once more from a cold start.
-          if (refined && !can_restart) return certify_infeasible(p, b_eq);
-          if (refined) {
-            restart_cold(b_eq, can_restart, refined, ncand);
-            repairs = 0;
-            break;
-          }
-          start_from_working_set(b_eq);
-          refine_working_set(b_eq);
-          refined = true;
-          ncand = 0;
-          break;
-        }
-        ++iterations_;
-        refined = false;
-        if (dependent || t2 < t1) {
-          // Partial step: the multiplier of row l reaches zero; drop it and retry row p.
-          const Scalar t = t2;
-          if (!dependent) {
-            J2_times_d(nq);
-            detail::axpy(n_, -t, z_.data(), U_.data());
-            fresh_ = false;
-            sp -= t * d2;
-          }
-          u_.head(q_).noalias() -= t * r_.head(q_);
-          up += t;
-          drop(l, true);
-        } else {
-          // Full step: row p becomes active.
-          const Scalar t = t1;
-          J2_times_d(nq);
-          detail::axpy(n_, -t, z_.data(), U_.data());
-          fresh_ = false;
-          u_.head(q_).noalias() -= t * r_.head(q_);
-          up += t;
-          add(p, up, true);
-          break;
-        }
-      }
-    }
-  }
+                 const Eigen::Ref<const Vector>& b_eq);
 
   /// Solves a QP without equality constraints (m_eq must be 0, otherwise invalid_input).
   QpStatus solve(const Eigen::Ref<const Vector>& f, const Eigen::Ref<const Vector>& b) {
@@ -395,52 +221,14 @@ class DualActiveSetSolver {
   /// throws; false, keeping the old problem, on a size mismatch, a non-finite entry, a
   /// different structure (build a new solver then) or an H that is not positive definite.
   bool update_problem(const Eigen::Ref<const Matrix>& H, const Eigen::Ref<const Matrix>& A,
-                      const Eigen::Ref<const Matrix>& A_eq) {
-    if (A.rows() != m_ || A.cols() != n_ || A_eq.rows() != me_ || A_eq.cols() != n_) return false;
-    if (H.rows() != n_ || H.cols() != n_ || !detail::all_finite(H) || !detail::all_finite(A) ||
-        !detail::all_finite(A_eq))
-      return false;
-    if (!detail::is_symmetric(H)) return false;
-    if (!same_structure(A)) return false;
-    for (Eigen::Index k = qe_; k < q_; ++k) is_active_[static_cast<std::size_t>(active_(k))] = 0;
-    if (!factor(H, A_eq)) {
-      factor(H_);
-      return false;
-    }
-    H_ = H;
-    Aeq_ = A_eq;
-    for (Eigen::Index i = 0; i < me_; ++i) eq_nrm_(i) = detail::row_norm(A_eq, i);
-    for (Eigen::Index i = 0; i < m_; ++i) {
-      const Scalar nrm = detail::row_norm(A, i);
-      nrm_(i) = nrm;
-      inv_norm_(i) = nrm > Scalar(0) ? Scalar(1) / nrm : Scalar(1);
-      const Eigen::Index r = ref_[static_cast<std::size_t>(i)];
-      if (r < 0) coef_(i) = A(i, -1 - r);
-    }
-    for (Eigen::Index r = 0; r < k_; ++r) {  // direction r = coef · its representative row
-      const Eigen::Index p = rep_(r);
-      Dt_.col(r) = coef_(p) * A.row(p).transpose();
-    }
-    D_ = Dt_.transpose();
-    return true;
-  }
+                      const Eigen::Ref<const Matrix>& A_eq);
 
   /// \brief Replaces H by a new symmetric positive definite matrix of the same size and
   /// refactors (H = L L', J = L^{-T}, the equality rows) without allocating: MPC whose weights
   /// change online. The warm start is dropped. Never throws; returns false and keeps the old H
   /// (refactored) on a wrong size, a non-finite or non-symmetric entry, or an H that is not
   /// numerically positive definite.
-  bool update_hessian(const Eigen::Ref<const Matrix>& H) {
-    if (H.rows() != n_ || H.cols() != n_ || !detail::all_finite(H)) return false;
-    if (!detail::is_symmetric(H)) return false;
-    for (Eigen::Index k = qe_; k < q_; ++k) is_active_[static_cast<std::size_t>(active_(k))] = 0;
-    if (!factor(H)) {
-      factor(H_);  // the old H factored before: restores the previous state
-      return false;
-    }
-    H_ = H;
-    return true;
-  }
+  bool update_hessian(const Eigen::Ref<const Matrix>& H);
   /// \brief Magnitude beta >= 0 of the constant data the right-hand sides b are formed from
   /// (0 by default): every row's tolerance gains primal_tolerance * beta. A caller whose b is
   /// computed by cancellation — the `Controller` forms b = limits − B_x x, and passes its largest
@@ -476,76 +264,7 @@ class DualActiveSetSolver {
   }
 
  private:
-  void init(const Matrix& H, const Matrix& A, const Matrix& A_eq, const Settings& settings) {
-    const std::string who = "DualActiveSetSolver: ";
-    detail::require(H.rows() >= 1, who + "H: must have at least one row");
-    detail::check_symmetric(H, who + "H");
-    n_ = H.rows();
-    if (A.rows() > 0) detail::check_size(A, -1, n_, who + "A");
-    // check_finite formats its message per entry; call it only to report a fault (P3's A has
-    // 81000 entries: this keeps construction from being dominated by string formatting).
-    if (!detail::all_finite(A)) detail::check_finite(A, who + "A");
-    if (A_eq.rows() > 0) detail::check_size(A_eq, -1, n_, who + "A_eq");
-    if (!detail::all_finite(A_eq)) detail::check_finite(A_eq, who + "A_eq");
-    detail::require(
-        settings.max_iterations >= 1,
-        detail::cat(who, "settings.max_iterations: must be >= 1, got ", settings.max_iterations));
-    detail::require(settings.primal_tolerance > Scalar(0) &&
-                        std::isfinite(static_cast<double>(settings.primal_tolerance)),
-                    detail::cat(who, "settings.primal_tolerance: must be positive and finite, got ",
-                                settings.primal_tolerance));
-    detail::require(settings.kkt_tolerance > Scalar(0) &&
-                        std::isfinite(static_cast<double>(settings.kkt_tolerance)),
-                    detail::cat(who, "settings.kkt_tolerance: must be positive and finite, got ",
-                                settings.kkt_tolerance));
-    detail::require(
-        settings.dependency_tolerance > Scalar(0) && settings.dependency_tolerance < Scalar(1),
-        detail::cat(who, "settings.dependency_tolerance: must be in (0, 1), got ",
-                    settings.dependency_tolerance));
-    detail::require(settings.refresh_rotations >= 0,
-                    detail::cat(who, "settings.refresh_rotations: must be >= 0, got ",
-                                settings.refresh_rotations));
-    settings_ = settings;
-    m_ = A.rows();
-    me_ = A_eq.rows();
-    H_ = H;
-    compress_rows(A);
-    Aeq_ = A_eq;
-    J_.resize(n_, n_);
-    R_ = Matrix::Zero(n_, n_);
-    d_.setZero(n_);
-    z_.setZero(n_);
-    r_.setZero(n_);
-    rcn_.setZero(n_);
-    uf_.setZero(n_);
-    w_.setZero(n_);
-    u_.setZero(n_);
-    U_.setZero(n_);
-    f_.setZero(n_);
-    v_.setZero(k_ + n_);
-    s_.setZero(m_);
-    g_.setZero(n_);
-    y_.setZero(m_);
-    yeq_.setZero(me_);
-    eq_nrm_.resize(me_);
-    for (Eigen::Index i = 0; i < me_; ++i) eq_nrm_(i) = detail::row_norm(A_eq, i);
-    cand_.setZero(m_);
-    b_.setZero(m_);
-    bw_.setZero(m_);
-    mu_.setZero(m_);
-    lambda_.setZero(me_);
-    active_.setConstant(n_, -1);
-    saved_.setConstant(n_, -1);
-    is_active_.assign(static_cast<std::size_t>(m_), 0);
-    eq_dep_.setZero(me_);
-    eq_coef_.setZero(me_, me_);
-    // H = L L' and J = L^{-T} (the Goldfarb–Idnani working basis, J J' = H^{-1}), then the
-    // equality rows, which enter the factorization first and stay.
-    detail::require(factor(H_, Aeq_), who +
-                                          "H: not positive definite (Cholesky factorization "
-                                          "failed or H is numerically singular)");
-    iterations_ = 0;
-  }
+  void init(const Matrix& H, const Matrix& A, const Matrix& A_eq, const Settings& settings);
 
   // Factors H = L L' into J = L^{-T} (a triangular solve with the identity, never used to solve
   // with H) with the equality rows added (R_ is the workspace for L), sets q_ = m_eq, max H_ii
@@ -1433,5 +1152,306 @@ class DualActiveSetSolver {
   QpStatus status_ = QpStatus::not_run;
   int iterations_ = 0;
 };
+
+template <typename Scalar>
+QpStatus DualActiveSetSolver<Scalar>::solve(const Eigen::Ref<const Vector>& f,
+                                            const Eigen::Ref<const Vector>& b,
+                                            const Eigen::Ref<const Vector>& b_eq) {
+  iterations_ = 0;
+  if (!valid_input(f, b, b_eq)) return status_ = QpStatus::invalid_input;
+  f_ = f;
+  b_ = b;
+  if (certified_) {
+    y_.setZero();
+    yeq_.setZero();
+    certified_ = false;
+  }
+  // Row tolerances: row_tolerance(), u_tolerance() (floor_, f_floor_ set by valid_input()).
+  if (eq_dependent_ && !dependent_equalities_consistent(b_eq)) return fail_infeasible();
+  if (!settings_.warm_start || !warm_valid_) {
+    cold_reset();
+  } else if (settings_.refresh_rotations > 0 &&
+             rotations_since_refresh_ >= settings_.refresh_rotations) {
+    rebuild_factorization();
+  }
+  const Scalar inf = std::numeric_limits<Scalar>::infinity();
+  reset_bw();
+  // Rows switched off (b = +inf) leave the warm working set.
+  for (Eigen::Index k = q_ - 1; k >= qe_; --k)
+    if (b_(active_(k)) == inf) drop(k, false);
+  start_from_working_set(b_eq);
+  bool refined = true;  // U, u_ freshly computed from the working set (no steps since)
+  // Rows found violated by the last full evaluation of A U; while one of them is still
+  // violated it is added next (any violated row keeps the method finite), so A U is evaluated
+  // in full only when the candidates are exhausted. Optimality is declared only after a full
+  // evaluation and the checks of verify().
+  Eigen::Index ncand = 0;
+  // One cold restart, for a warm start whose active rows lost accuracy or that reports
+  // infeasibility (see restart_cold).
+  bool can_restart = q_ > qe_;
+  int repairs = 0;  // verification failures repaired since the start or the cold restart
+  while (true) {
+    Eigen::Index p = -1;
+    Scalar sp = 0;  // violation of row p, tracked along the steps
+    if (ncand > 0) {
+      const Scalar tu = u_tolerance();
+      Scalar best = 0;
+      Eigen::Index kept = 0;
+      for (Eigen::Index c = 0; c < ncand; ++c) {
+        const Eigen::Index i = cand_(c);
+        if (is_active_[static_cast<std::size_t>(i)]) continue;
+        const Scalar v = row_times_U(i) - b_(i);
+        if (!(v > row_tolerance(i, tu))) continue;
+        cand_(kept++) = static_cast<int>(i);
+        const Scalar score = v * inv_norm_(i);
+        if (score > best) {
+          best = score;
+          p = i;
+          sp = v;
+        }
+      }
+      ncand = kept;
+    }
+    if (p < 0) {
+      // Most violated inactive row, by violation / |a_i| (active rows have bw_ = +inf), among
+      // those beyond their relative tolerance.
+      Scalar top = 0;
+      if (m_ > 0) {
+        if (k_ > 0) directions_times_U();
+        v_.tail(n_) = U_;
+        top = gather_violations(u_tolerance(), p, ncand);
+      }
+      if (!(top > Scalar(0))) {
+        // The inactive rows hold. The active ones are held as equalities by the factor, which
+        // on very ill-conditioned H (or after many updates from a warm start) may have lost
+        // the accuracy the tolerances promise: verify every condition; repair what fails
+        // (refinement, dropping a negative multiplier, refactoring) and evaluate A U again;
+        // after the repairs, once, a cold restart.
+        const Check c = verify(b_eq);
+        if (c == Check::ok) return finish(QpStatus::optimal);
+        if (repairs < 3) {
+          ++repairs;
+          repair(c, b_eq);
+          refined = true;
+          ncand = 0;
+          continue;
+        }
+        // Nothing left to try: the point is accepted if it is stationary to the rounding
+        // level of H U (see verify); otherwise it is not certified.
+        if (!can_restart)
+          return finish(verify(b_eq, true) == Check::ok ? QpStatus::optimal : QpStatus::inaccurate);
+        restart_cold(b_eq, can_restart, refined, ncand);
+        repairs = 0;
+        continue;
+      }
+      sp = s_(p);
+    }
+    Scalar up = 0;  // multiplier of row p accumulated by partial steps
+    J_times_row(p);
+    while (true) {
+      if (iterations_ >= settings_.max_iterations) return finish(QpStatus::max_iterations);
+      const Eigen::Index nq = n_ - q_;
+      const Scalar dep = settings_.dependency_tolerance;
+      // r = R^{-1} d1: rate at which the active multipliers decrease (set by is_dependent).
+      Scalar d2 = 0;
+      bool suspect = false;
+      bool dependent = is_dependent(&d2, &suspect);
+      // A row whose part outside the active span is at the rounding level of the combination
+      // (J'a_k is orthogonal to J2 only to the factor's rounding, times the coefficients c_k)
+      // is dependent when the full step it implies is absurd: sp / |d2| (its length in the H
+      // metric) beyond 1e4 times the scale of the problem there, |U|_H + |b_p| / |d| +
+      // |L^{-1} f| (fuzz, CI seed 1: exactly dependent output rows with |c| up to 8e3 showed
+      // |d2| = 8e-10 |d| and a step of 4e16 threw U to 5e7). A small step on the same
+      // evidence is taken (a nearly degenerate working set, |c| ~ 1e8 |d|: treating those
+      // rows as dependent made the method cycle, fuzz seed 7).
+      if (suspect) dependent = absurd_step(p, sp, d2);
+      // Entries of r at rounding level cannot block: they arise when a_p is a combination of
+      // active rows and would give absurd steps. The test is on r_k |a_k| (the rate of the
+      // force mu_k a_k), so that rows of very different norms are compared fairly.
+      Scalar t2 = inf;
+      Eigen::Index l = -1;
+      Scalar rmax = 0;
+      for (Eigen::Index k = 0; k < q_; ++k) rmax = std::max(rmax, std::abs(r_(k)) * active_norm(k));
+      const Scalar rmin = dep * rmax;
+      for (Eigen::Index k = qe_; k < q_; ++k) {
+        if (r_(k) * active_norm(k) > rmin) {
+          const Scalar ratio = u_(k) / r_(k);
+          if (ratio < t2) {
+            t2 = ratio;
+            l = k;
+          }
+        }
+      }
+      const Scalar t1 = dependent ? inf : sp / d2;
+      if (!(t2 < inf) && !(t1 < inf)) {
+        // Row p cannot be added: a_p = N r with no active inequality able to give way, so
+        // y = e_p - r (on the active rows) is a Farkas certificate if it passes its test.
+        // Before reporting, remove the rounding that the steps accumulated in U (large steps
+        // on ill-conditioned data) and look again; a warm start on extremely ill-conditioned
+        // data can also fake infeasibility: look once more from a cold start.
+        if (refined && !can_restart) return certify_infeasible(p, b_eq);
+        if (refined) {
+          restart_cold(b_eq, can_restart, refined, ncand);
+          repairs = 0;
+          break;
+        }
+        start_from_working_set(b_eq);
+        refine_working_set(b_eq);
+        refined = true;
+        ncand = 0;
+        break;
+      }
+      ++iterations_;
+      refined = false;
+      if (dependent || t2 < t1) {
+        // Partial step: the multiplier of row l reaches zero; drop it and retry row p.
+        const Scalar t = t2;
+        if (!dependent) {
+          J2_times_d(nq);
+          detail::axpy(n_, -t, z_.data(), U_.data());
+          fresh_ = false;
+          sp -= t * d2;
+        }
+        u_.head(q_).noalias() -= t * r_.head(q_);
+        up += t;
+        drop(l, true);
+      } else {
+        // Full step: row p becomes active.
+        const Scalar t = t1;
+        J2_times_d(nq);
+        detail::axpy(n_, -t, z_.data(), U_.data());
+        fresh_ = false;
+        u_.head(q_).noalias() -= t * r_.head(q_);
+        up += t;
+        add(p, up, true);
+        break;
+      }
+    }
+  }
+}
+
+template <typename Scalar>
+bool DualActiveSetSolver<Scalar>::update_problem(const Eigen::Ref<const Matrix>& H,
+                                                 const Eigen::Ref<const Matrix>& A,
+                                                 const Eigen::Ref<const Matrix>& A_eq) {
+  if (A.rows() != m_ || A.cols() != n_ || A_eq.rows() != me_ || A_eq.cols() != n_) return false;
+  if (H.rows() != n_ || H.cols() != n_ || !detail::all_finite(H) || !detail::all_finite(A) ||
+      !detail::all_finite(A_eq))
+    return false;
+  if (!detail::is_symmetric(H)) return false;
+  if (!same_structure(A)) return false;
+  for (Eigen::Index k = qe_; k < q_; ++k) is_active_[static_cast<std::size_t>(active_(k))] = 0;
+  if (!factor(H, A_eq)) {
+    factor(H_);
+    return false;
+  }
+  H_ = H;
+  Aeq_ = A_eq;
+  for (Eigen::Index i = 0; i < me_; ++i) eq_nrm_(i) = detail::row_norm(A_eq, i);
+  for (Eigen::Index i = 0; i < m_; ++i) {
+    const Scalar nrm = detail::row_norm(A, i);
+    nrm_(i) = nrm;
+    inv_norm_(i) = nrm > Scalar(0) ? Scalar(1) / nrm : Scalar(1);
+    const Eigen::Index r = ref_[static_cast<std::size_t>(i)];
+    if (r < 0) coef_(i) = A(i, -1 - r);
+  }
+  for (Eigen::Index r = 0; r < k_; ++r) {  // direction r = coef · its representative row
+    const Eigen::Index p = rep_(r);
+    Dt_.col(r) = coef_(p) * A.row(p).transpose();
+  }
+  D_ = Dt_.transpose();
+  return true;
+}
+
+template <typename Scalar>
+bool DualActiveSetSolver<Scalar>::update_hessian(const Eigen::Ref<const Matrix>& H) {
+  if (H.rows() != n_ || H.cols() != n_ || !detail::all_finite(H)) return false;
+  if (!detail::is_symmetric(H)) return false;
+  for (Eigen::Index k = qe_; k < q_; ++k) is_active_[static_cast<std::size_t>(active_(k))] = 0;
+  if (!factor(H)) {
+    factor(H_);  // the old H factored before: restores the previous state
+    return false;
+  }
+  H_ = H;
+  return true;
+}
+
+template <typename Scalar>
+void DualActiveSetSolver<Scalar>::init(const Matrix& H, const Matrix& A, const Matrix& A_eq,
+                                       const Settings& settings) {
+  const std::string who = "DualActiveSetSolver: ";
+  detail::require(H.rows() >= 1, who + "H: must have at least one row");
+  detail::check_symmetric(H, who + "H");
+  n_ = H.rows();
+  if (A.rows() > 0) detail::check_size(A, -1, n_, who + "A");
+  // check_finite formats its message per entry; call it only to report a fault (P3's A has
+  // 81000 entries: this keeps construction from being dominated by string formatting).
+  if (!detail::all_finite(A)) detail::check_finite(A, who + "A");
+  if (A_eq.rows() > 0) detail::check_size(A_eq, -1, n_, who + "A_eq");
+  if (!detail::all_finite(A_eq)) detail::check_finite(A_eq, who + "A_eq");
+  detail::require(
+      settings.max_iterations >= 1,
+      detail::cat(who, "settings.max_iterations: must be >= 1, got ", settings.max_iterations));
+  detail::require(settings.primal_tolerance > Scalar(0) &&
+                      std::isfinite(static_cast<double>(settings.primal_tolerance)),
+                  detail::cat(who, "settings.primal_tolerance: must be positive and finite, got ",
+                              settings.primal_tolerance));
+  detail::require(settings.kkt_tolerance > Scalar(0) &&
+                      std::isfinite(static_cast<double>(settings.kkt_tolerance)),
+                  detail::cat(who, "settings.kkt_tolerance: must be positive and finite, got ",
+                              settings.kkt_tolerance));
+  detail::require(
+      settings.dependency_tolerance > Scalar(0) && settings.dependency_tolerance < Scalar(1),
+      detail::cat(who, "settings.dependency_tolerance: must be in (0, 1), got ",
+                  settings.dependency_tolerance));
+  detail::require(settings.refresh_rotations >= 0,
+                  detail::cat(who, "settings.refresh_rotations: must be >= 0, got ",
+                              settings.refresh_rotations));
+  settings_ = settings;
+  m_ = A.rows();
+  me_ = A_eq.rows();
+  H_ = H;
+  compress_rows(A);
+  Aeq_ = A_eq;
+  J_.resize(n_, n_);
+  R_ = Matrix::Zero(n_, n_);
+  d_.setZero(n_);
+  z_.setZero(n_);
+  r_.setZero(n_);
+  rcn_.setZero(n_);
+  uf_.setZero(n_);
+  w_.setZero(n_);
+  u_.setZero(n_);
+  U_.setZero(n_);
+  f_.setZero(n_);
+  v_.setZero(k_ + n_);
+  s_.setZero(m_);
+  g_.setZero(n_);
+  y_.setZero(m_);
+  yeq_.setZero(me_);
+  eq_nrm_.resize(me_);
+  for (Eigen::Index i = 0; i < me_; ++i) eq_nrm_(i) = detail::row_norm(A_eq, i);
+  cand_.setZero(m_);
+  b_.setZero(m_);
+  bw_.setZero(m_);
+  mu_.setZero(m_);
+  lambda_.setZero(me_);
+  active_.setConstant(n_, -1);
+  saved_.setConstant(n_, -1);
+  is_active_.assign(static_cast<std::size_t>(m_), 0);
+  eq_dep_.setZero(me_);
+  eq_coef_.setZero(me_, me_);
+  // H = L L' and J = L^{-T} (the Goldfarb–Idnani working basis, J J' = H^{-1}), then the
+  // equality rows, which enter the factorization first and stay.
+  detail::require(factor(H_, Aeq_), who +
+                                        "H: not positive definite (Cholesky factorization "
+                                        "failed or H is numerically singular)");
+  iterations_ = 0;
+}
+
+// Compiled once for double under DMPC_SEPARATE_COMPILATION (detail/instantiation.hpp).
+// clang-format off
+DMPC_EXTERN_TEMPLATE(class DualActiveSetSolver<double>)
+// clang-format on
 
 }  // namespace dmpc

@@ -48,24 +48,27 @@ class Limit {
   static Limit none_below() { return Limit(-std::numeric_limits<Scalar>::infinity()); }
 
   /// Expands to steps × channels values; throws naming `name` if the size fits none of the forms.
-  VectorX<Scalar> expand(Index channels, Index steps, const std::string& name) const {
-    detail::check_not_nan(v_, name);
-    if (v_.size() == 1) return VectorX<Scalar>::Constant(channels * steps, v_(0));
-    if (v_.size() == channels) {  // the per-channel values repeated on every step
-      VectorX<Scalar> e(channels * steps);
-      for (Index s = 0; s < steps; ++s) e.segment(s * channels, channels) = v_;
-      return e;
-    }
-    detail::require(
-        v_.size() == channels * steps,
-        detail::cat(name, ": wrong size: expected 1 (scalar), ", channels, " (per channel) or ",
-                    channels * steps, " (per step), got ", v_.size()));
-    return v_;
-  }
+  VectorX<Scalar> expand(Index channels, Index steps, const std::string& name) const;
 
  private:
   VectorX<Scalar> v_;
 };
+
+template <typename Scalar>
+VectorX<Scalar> Limit<Scalar>::expand(Index channels, Index steps, const std::string& name) const {
+  detail::check_not_nan(v_, name);
+  if (v_.size() == 1) return VectorX<Scalar>::Constant(channels * steps, v_(0));
+  if (v_.size() == channels) {  // the per-channel values repeated on every step
+    VectorX<Scalar> e(channels * steps);
+    for (Index s = 0; s < steps; ++s) e.segment(s * channels, channels) = v_;
+    return e;
+  }
+  detail::require(
+      v_.size() == channels * steps,
+      detail::cat(name, ": wrong size: expected 1 (scalar), ", channels, " (per channel) or ",
+                  channels * steps, " (per step), got ", v_.size()));
+  return v_;
+}
 
 /// Weights of a soft constraint's slack ε ≥ 0: cost l1·ε + ½·l2·ε² (exact ℓ1 penalty plus a
 /// quadratic term, as MATLAB's MPC toolbox relaxes output constraints).
@@ -94,6 +97,17 @@ struct LimitHandle {
   Index group = -1;  ///< index of the declaration among the builder's limit declarations
 };
 
+namespace detail {
+/// A block of equality rows from state_equality(): rows first_row … first_row + map.rows() − 1
+/// are c x(k+step|k) = value.
+template <typename Scalar>
+struct EqualityBlock {
+  MatrixX<Scalar> map;  ///< c
+  Index step;           ///< horizon step, 1..Np
+  Index first_row;      ///< first row in A_eq
+};
+}  // namespace detail
+
 /// \brief The stacked constraints of one controller: A z ≤ b0 + B_x x + B_u u[k−1] and
 /// A_eq z = b_eq0 + B_eq_x x, with z = [U; ε] (ε: one slack per soft declaration).
 template <typename Scalar, int N = Dynamic, int M = Dynamic>
@@ -118,13 +132,8 @@ struct StackedConstraints {
   /// restacks those rows from it. `group_uses_C` marks output limits (the model's own C).
   std::vector<MatrixX<Scalar>> group_maps;
   std::vector<char> group_uses_C;  ///< per declaration: its map is the model's C
-  /// A block of equality rows from state_equality(): rows first_row … first_row + map.rows() − 1
-  /// are c x(k+step|k) = value.
-  struct EqualityBlock {
-    MatrixX<Scalar> map;  ///< c
-    Index step;           ///< horizon step, 1..Np
-    Index first_row;      ///< first row in A_eq
-  };
+  /// A block of equality rows from state_equality() (see detail::EqualityBlock).
+  using EqualityBlock = detail::EqualityBlock<Scalar>;
   std::vector<EqualityBlock> eq_blocks;  ///< model-dependent equality rows
   Index decision_size = 0;               ///< Nu m (without slacks)
 
@@ -168,6 +177,172 @@ struct StackedConstraints {
   }
 };
 
+namespace detail {
+/// The part of ConstraintBuilder that does not depend on the model's compile-time sizes: the
+/// declared rows with their bookkeeping, and their stacking into run-time sized matrices. One
+/// instantiation per Scalar whatever the model's sizes (compiled once for double under
+/// DMPC_SEPARATE_COMPILATION).
+template <typename Scalar>
+class ConstraintRows {
+ protected:
+  struct Row {
+    VectorX<Scalar> a, bx, bu;
+    Scalar b0 = 0;
+    Index slack = -1;
+    ConstraintRow info;
+  };
+
+  static void check_order(const VectorX<Scalar>& l, const VectorX<Scalar>& u, const char* name);
+  // A zero row for nU decision variables, n states and m inputs.
+  static Row zero_row(ConstraintKind kind, Index group, Index step, Index channel, Index nU,
+                      Index n, Index m);
+  // Registers the slack of a soft declaration (group g) and returns its index, -1 if hard.
+  Index new_slack(const Soft<Scalar>* soft, Index g, const char* name);
+  // Registers a declaration of `channels` × `steps` limits and returns its group index.
+  Index new_group(Index channels, Index steps);
+  // Appends a'U ≤ hi (+ terms) to `up` and −a'U ≤ −lo (− terms) to `dn`, lower side first as
+  // the seed's [−I; I] (eq. (15)); an infinite side adds no row.
+  static void two_sided(const Row& row, Scalar lo, Scalar hi, std::vector<Row>& dn,
+                        std::vector<Row>& up);
+  // Interleaved per row: [−a1; a1; −a2; a2; …] (eq. (16)).
+  void add_two_sided(const Row& row, Scalar lo, Scalar hi) { two_sided(row, lo, hi, rows_, rows_); }
+  // Block order [−A; A] (eqs. (21), (23)): lower rows first, then upper rows.
+  void add_blocks(std::vector<Row>& dn, std::vector<Row>& up);
+  // Everything declared so far, stacked (nU = Nu m decision variables, n states, m inputs).
+  void stack_into(StackedConstraints<Scalar>& s, Index nU, Index n, Index m) const;
+
+  Index groups_ = 0;
+  std::vector<Index> group_channels_, group_steps_;
+  std::vector<MatrixX<Scalar>> group_maps_;
+  std::vector<char> group_uses_C_;
+  std::vector<EqualityBlock<Scalar>> eq_blocks_;
+  std::vector<Row> rows_;
+  std::vector<Scalar> slack_l1_, slack_l2_;
+  std::vector<Index> slack_group_;
+  std::vector<VectorX<Scalar>> eq_a_, eq_bx_;
+  std::vector<Scalar> eq_b0_;
+};
+
+template <typename Scalar>
+void ConstraintRows<Scalar>::check_order(const VectorX<Scalar>& l, const VectorX<Scalar>& u,
+                                         const char* name) {
+  const Scalar inf = std::numeric_limits<Scalar>::infinity();
+  for (Index i = 0; i < l.size(); ++i) {
+    if (l(i) == inf)
+      require(false, cat(name, ": min: +inf at entry ", i,
+                         " (no value satisfies it; use -inf for no lower limit)"));
+    if (u(i) == -inf)
+      require(false, cat(name, ": max: -inf at entry ", i,
+                         " (no value satisfies it; use +inf for no upper limit)"));
+    if (l(i) > u(i))
+      require(false, cat(name, ": min > max at entry ", i, " (", l(i), " > ", u(i), ")"));
+  }
+}
+
+template <typename Scalar>
+typename ConstraintRows<Scalar>::Row ConstraintRows<Scalar>::zero_row(ConstraintKind kind,
+                                                                      Index group, Index step,
+                                                                      Index channel, Index nU,
+                                                                      Index n, Index m) {
+  Row r;
+  r.a = VectorX<Scalar>::Zero(nU);
+  r.bx = VectorX<Scalar>::Zero(n);
+  r.bu = VectorX<Scalar>::Zero(m);
+  r.info = {kind, group, step, channel, true};
+  return r;
+}
+
+template <typename Scalar>
+Index ConstraintRows<Scalar>::new_slack(const Soft<Scalar>* soft, Index g, const char* name) {
+  if (!soft) return -1;
+  require(std::isfinite(double(soft->l1)) && soft->l1 >= 0 && std::isfinite(double(soft->l2)) &&
+              soft->l2 > 0,
+          cat(name, ": soft weights: need finite l1 >= 0 and l2 > 0 (l2 keeps ",
+              "the QP strictly convex), got l1 = ", soft->l1, ", l2 = ", soft->l2));
+  slack_l1_.push_back(soft->l1);
+  slack_l2_.push_back(soft->l2);
+  slack_group_.push_back(g);
+  return Index(slack_l1_.size()) - 1;
+}
+
+template <typename Scalar>
+Index ConstraintRows<Scalar>::new_group(Index channels, Index steps) {
+  group_channels_.push_back(channels);
+  group_steps_.push_back(steps);
+  group_maps_.emplace_back();
+  group_uses_C_.push_back(0);
+  return groups_++;
+}
+
+template <typename Scalar>
+void ConstraintRows<Scalar>::two_sided(const Row& row, Scalar lo, Scalar hi, std::vector<Row>& dn,
+                                       std::vector<Row>& up) {
+  if (lo > -std::numeric_limits<Scalar>::infinity()) {
+    Row r = row;
+    r.a = Scalar(0) - row.a.array();  // 0 − a, so zeros stay +0 when printed
+    r.bx = Scalar(0) - row.bx.array();
+    r.bu = Scalar(0) - row.bu.array();
+    r.b0 = -lo;
+    r.info.upper = false;
+    dn.push_back(r);
+  }
+  if (hi < std::numeric_limits<Scalar>::infinity()) {
+    Row r = row;
+    r.b0 = hi;
+    r.info.upper = true;
+    up.push_back(r);
+  }
+}
+
+template <typename Scalar>
+void ConstraintRows<Scalar>::add_blocks(std::vector<Row>& dn, std::vector<Row>& up) {
+  rows_.insert(rows_.end(), dn.begin(), dn.end());
+  rows_.insert(rows_.end(), up.begin(), up.end());
+}
+
+template <typename Scalar>
+void ConstraintRows<Scalar>::stack_into(StackedConstraints<Scalar>& s, Index nU, Index n,
+                                        Index m) const {
+  const Index ns = Index(slack_l1_.size()), nz = nU + ns;
+  const Index r = Index(rows_.size()) + ns;
+  s.decision_size = nU;
+  s.A.setZero(r, nz);
+  s.b0.setZero(r);
+  s.B_x.setZero(r, n);
+  s.B_u.setZero(r, m);
+  for (Index i = 0; i < Index(rows_.size()); ++i) {
+    const Row& row = rows_[std::size_t(i)];
+    for (Index j = 0; j < nU; ++j) s.A(i, j) = row.a(j);
+    if (row.slack >= 0) s.A(i, nU + row.slack) = -1;  // a'U − ε ≤ b
+    s.b0(i) = row.b0;
+    for (Index j = 0; j < n; ++j) s.B_x(i, j) = row.bx(j);
+    for (Index j = 0; j < m; ++j) s.B_u(i, j) = row.bu(j);
+    s.rows.push_back(row.info);
+    s.rows.back().soft = row.slack >= 0;
+  }
+  s.group_channels = group_channels_;
+  s.group_steps = group_steps_;
+  s.group_maps = group_maps_;
+  s.group_uses_C = group_uses_C_;
+  s.eq_blocks = eq_blocks_;
+  for (Index k = 0; k < ns; ++k) {  // ε ≥ 0
+    s.A(Index(rows_.size()) + k, nU + k) = -1;
+    s.rows.push_back({ConstraintKind::slack, slack_group_[std::size_t(k)], 0, k, false, false});
+  }
+  const Index re = Index(eq_a_.size());
+  s.A_eq.setZero(re, nz);
+  s.b_eq0.resize(re);
+  s.B_eq_x.resize(re, n);
+  for (Index i = 0; i < re; ++i) {
+    for (Index j = 0; j < nU; ++j) s.A_eq(i, j) = eq_a_[std::size_t(i)](j);
+    s.b_eq0(i) = eq_b0_[std::size_t(i)];
+    for (Index j = 0; j < n; ++j) s.B_eq_x(i, j) = eq_bx_[std::size_t(i)](j);
+  }
+  s.slack_l1 = Eigen::Map<const VectorX<Scalar>>(slack_l1_.data(), ns);
+  s.slack_l2 = Eigen::Map<const VectorX<Scalar>>(slack_l2_.data(), ns);
+}
+}  // namespace detail
+
 /// \brief Collects constraints of a condensed MPC problem into StackedConstraints.
 ///
 /// \code
@@ -178,7 +353,23 @@ struct StackedConstraints {
 /// auto stacked = cb.build();
 /// \endcode
 template <typename Scalar = double, int N = Dynamic, int M = Dynamic, int P = Dynamic>
-class ConstraintBuilder {
+class ConstraintBuilder : private detail::ConstraintRows<Scalar> {
+  using Rows = detail::ConstraintRows<Scalar>;
+  using Rows::add_blocks;
+  using Rows::add_two_sided;
+  using Rows::check_order;
+  using Rows::eq_a_;
+  using Rows::eq_b0_;
+  using Rows::eq_blocks_;
+  using Rows::eq_bx_;
+  using Rows::group_maps_;
+  using Rows::group_uses_C_;
+  using Rows::groups_;
+  using Rows::new_group;
+  using Rows::new_slack;
+  using Rows::two_sided;
+  using typename Rows::Row;
+
  public:
   using Model = DiscreteModel<Scalar, N, M, P>;  ///< the prediction model's type
   using L = Limit<Scalar>;                       ///< limit argument (scalar, per channel, per step)
@@ -350,76 +541,35 @@ class ConstraintBuilder {
 
   /// Stacks everything declared so far.
   StackedConstraints<Scalar, N, M> build() const {
-    const Index nU = Nu_ * model_.inputs(), ns = Index(slack_l1_.size()), nz = nU + ns;
-    const Index n = model_.states(), m = model_.inputs();
-    const Index r = Index(rows_.size()) + ns;
-    StackedConstraints<Scalar, N, M> s;
-    s.decision_size = nU;
-    s.A.setZero(r, nz);
-    s.b0.setZero(r);
-    s.B_x.setZero(r, n);
-    s.B_u.setZero(r, m);
-    for (Index i = 0; i < Index(rows_.size()); ++i) {
-      const Row& row = rows_[std::size_t(i)];
-      // Entry by entry: row-block assignments would instantiate Eigen's block kernels for each
-      // of the three matrix types in every user TU (docs/performance.md, "Compile cost").
-      for (Index j = 0; j < nU; ++j) s.A(i, j) = row.a(j);
-      if (row.slack >= 0) s.A(i, nU + row.slack) = -1;  // a'U − ε ≤ b
-      s.b0(i) = row.b0;
-      for (Index j = 0; j < n; ++j) s.B_x(i, j) = row.bx(j);
-      for (Index j = 0; j < m; ++j) s.B_u(i, j) = row.bu(j);
-      s.rows.push_back(row.info);
-      s.rows.back().soft = row.slack >= 0;
+    StackedConstraints<Scalar> d;
+    this->stack_into(d, Nu_ * model_.inputs(), model_.states(), model_.inputs());
+    if constexpr (N == Dynamic && M == Dynamic) {
+      return d;
+    } else {  // the same data with B_x, B_u, B_eq_x of the model's fixed column counts
+      StackedConstraints<Scalar, N, M> s;
+      s.A = std::move(d.A);
+      s.b0 = std::move(d.b0);
+      s.B_x = d.B_x;
+      s.B_u = d.B_u;
+      s.A_eq = std::move(d.A_eq);
+      s.b_eq0 = std::move(d.b_eq0);
+      s.B_eq_x = d.B_eq_x;
+      s.slack_l1 = std::move(d.slack_l1);
+      s.slack_l2 = std::move(d.slack_l2);
+      s.rows = std::move(d.rows);
+      s.group_channels = std::move(d.group_channels);
+      s.group_steps = std::move(d.group_steps);
+      s.group_maps = std::move(d.group_maps);
+      s.group_uses_C = std::move(d.group_uses_C);
+      s.eq_blocks = std::move(d.eq_blocks);
+      s.decision_size = d.decision_size;
+      return s;
     }
-    s.group_channels = group_channels_;
-    s.group_steps = group_steps_;
-    s.group_maps = group_maps_;
-    s.group_uses_C = group_uses_C_;
-    s.eq_blocks = eq_blocks_;
-    for (Index k = 0; k < ns; ++k) {  // ε ≥ 0
-      s.A(Index(rows_.size()) + k, nU + k) = -1;
-      s.rows.push_back({ConstraintKind::slack, slack_group_[std::size_t(k)], 0, k, false, false});
-    }
-    const Index re = Index(eq_a_.size());
-    s.A_eq.setZero(re, nz);
-    s.b_eq0.resize(re);
-    s.B_eq_x.resize(re, n);
-    for (Index i = 0; i < re; ++i) {
-      for (Index j = 0; j < nU; ++j) s.A_eq(i, j) = eq_a_[std::size_t(i)](j);
-      s.b_eq0(i) = eq_b0_[std::size_t(i)];
-      for (Index j = 0; j < n; ++j) s.B_eq_x(i, j) = eq_bx_[std::size_t(i)](j);
-    }
-    s.slack_l1 = Eigen::Map<const VectorX<Scalar>>(slack_l1_.data(), ns);
-    s.slack_l2 = Eigen::Map<const VectorX<Scalar>>(slack_l2_.data(), ns);
-    return s;
   }
 
  private:
-  struct Row {
-    VectorX<Scalar> a, bx, bu;
-    Scalar b0 = 0;
-    Index slack = -1;
-    ConstraintRow info;
-  };
-
   static Index count(Horizon steps, Index horizon) { return steps == Horizon::all ? horizon : 1; }
 
-  static void check_order(const VectorX<Scalar>& l, const VectorX<Scalar>& u, const char* name) {
-    const Scalar inf = std::numeric_limits<Scalar>::infinity();
-    for (Index i = 0; i < l.size(); ++i) {
-      if (l(i) == inf)
-        detail::require(false,
-                        detail::cat(name, ": min: +inf at entry ", i,
-                                    " (no value satisfies it; use -inf for no lower limit)"));
-      if (u(i) == -inf)
-        detail::require(false,
-                        detail::cat(name, ": max: -inf at entry ", i,
-                                    " (no value satisfies it; use +inf for no upper limit)"));
-      if (l(i) > u(i))
-        detail::require(
-            false, detail::cat(name, ": min > max at entry ", i, " (", l(i), " > ", u(i), ")"));
-    }
-  }
   // The map c of a predicted quantity z = c x must have one column per state.
   template <typename DC>
   void check_map(const Eigen::MatrixBase<DC>& c, const char* name, const char* arg) const {
@@ -429,62 +579,8 @@ class ConstraintBuilder {
   }
 
   Row new_row(ConstraintKind kind, Index group, Index step, Index channel) const {
-    Row r;
-    r.a = VectorX<Scalar>::Zero(Nu_ * model_.inputs());
-    r.bx = VectorX<Scalar>::Zero(model_.states());
-    r.bu = VectorX<Scalar>::Zero(model_.inputs());
-    r.info = {kind, group, step, channel, true};
-    return r;
-  }
-
-  // Registers the slack of a soft declaration (group g) and returns its index, -1 if hard.
-  Index new_slack(const Soft<Scalar>* soft, Index g, const char* name) {
-    if (!soft) return -1;
-    detail::require(
-        std::isfinite(double(soft->l1)) && soft->l1 >= 0 && std::isfinite(double(soft->l2)) &&
-            soft->l2 > 0,
-        detail::cat(name, ": soft weights: need finite l1 >= 0 and l2 > 0 (l2 keeps ",
-                    "the QP strictly convex), got l1 = ", soft->l1, ", l2 = ", soft->l2));
-    slack_l1_.push_back(soft->l1);
-    slack_l2_.push_back(soft->l2);
-    slack_group_.push_back(g);
-    return Index(slack_l1_.size()) - 1;
-  }
-
-  // Registers a declaration of `channels` × `steps` limits and returns its group index.
-  Index new_group(Index channels, Index steps) {
-    group_channels_.push_back(channels);
-    group_steps_.push_back(steps);
-    group_maps_.emplace_back();
-    group_uses_C_.push_back(0);
-    return groups_++;
-  }
-  // Appends a'U ≤ hi (+ terms) to `up` and −a'U ≤ −lo (− terms) to `dn`, lower side first as
-  // the seed's [−I; I] (eq. (15)); an infinite side adds no row.
-  static void two_sided(const Row& row, Scalar lo, Scalar hi, std::vector<Row>& dn,
-                        std::vector<Row>& up) {
-    if (lo > -std::numeric_limits<Scalar>::infinity()) {
-      Row r = row;
-      r.a = Scalar(0) - row.a.array();  // 0 − a, so zeros stay +0 when printed
-      r.bx = Scalar(0) - row.bx.array();
-      r.bu = Scalar(0) - row.bu.array();
-      r.b0 = -lo;
-      r.info.upper = false;
-      dn.push_back(r);
-    }
-    if (hi < std::numeric_limits<Scalar>::infinity()) {
-      Row r = row;
-      r.b0 = hi;
-      r.info.upper = true;
-      up.push_back(r);
-    }
-  }
-  // Interleaved per row: [−a1; a1; −a2; a2; …] (eq. (16)).
-  void add_two_sided(const Row& row, Scalar lo, Scalar hi) { two_sided(row, lo, hi, rows_, rows_); }
-  // Block order [−A; A] (eqs. (21), (23)): lower rows first, then upper rows.
-  void add_blocks(std::vector<Row>& dn, std::vector<Row>& up) {
-    rows_.insert(rows_.end(), dn.begin(), dn.end());
-    rows_.insert(rows_.end(), up.begin(), up.end());
+    return Rows::zero_row(kind, group, step, channel, Nu_ * model_.inputs(), model_.states(),
+                          model_.inputs());
   }
 
   template <typename DC>
@@ -517,16 +613,10 @@ class ConstraintBuilder {
   Model model_;
   Index Np_, Nu_;
   DecisionVariable decision_;
-  Index groups_ = 0;
-  std::vector<Index> group_channels_, group_steps_;
-  std::vector<MatrixX<Scalar>> group_maps_;
-  std::vector<char> group_uses_C_;
-  std::vector<typename StackedConstraints<Scalar, N, M>::EqualityBlock> eq_blocks_;
-  std::vector<Row> rows_;
-  std::vector<Scalar> slack_l1_, slack_l2_;
-  std::vector<Index> slack_group_;
-  std::vector<VectorX<Scalar>> eq_a_, eq_bx_;
-  std::vector<Scalar> eq_b0_;
 };
+
+// Compiled once for double under DMPC_SEPARATE_COMPILATION (detail/instantiation.hpp).
+DMPC_EXTERN_TEMPLATE(class Limit<double>)
+DMPC_EXTERN_TEMPLATE(class detail::ConstraintRows<double>)
 
 }  // namespace dmpc

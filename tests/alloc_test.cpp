@@ -228,10 +228,13 @@ TEST(NoAllocation, ControllerStepOnBenchmarkProblems) {
   EXPECT_EQ(bench_problem_step_allocations(dmpc_bench::make_p3(30)), 0);
 }
 
+double benchmark_sink = 0;  // keeps the accessors' reads
+
 // TrackingMpc: estimator correction, target calculation (linear map, and both target QPs when
 // the reference is unreachable or the steady input hits a limit), the Controller's step and the
-// estimator's time update, bad measurements, a measured-disturbance preview and an online limit
-// change — every step allocation-free, for each estimator.
+// estimator's time update, bad measurements, a measured-disturbance preview, an online limit
+// change and the target accessors after fused steps — every step allocation-free, for each
+// estimator.
 TEST(NoAllocation, TrackingMpcStepWithEveryEstimator) {
   const Eigen::MatrixXd Phi = dmpc_test::random_dynamics(4, 0.9);
   const Eigen::MatrixXd Gamma = dmpc_test::random_matrix(4, 2), C = dmpc_test::random_matrix(2, 4);
@@ -279,6 +282,10 @@ TEST(NoAllocation, TrackingMpcStepWithEveryEstimator) {
           EXPECT_TRUE(mpc.update_weights(Q2, Ru2, Rdu2));
         }
         mpc.step(k == 45 ? bad : y, r, v);
+        if (k % 2 == 0) {  // the target a fused step forms when first read (materialize_target)
+          benchmark_sink += mpc.target_state().sum() + mpc.target_output().sum();
+          benchmark_sink += mpc.cost_reference().sum();
+        }
         xn.noalias() = Phi * x;
         xn.noalias() += Gamma * mpc.input();
         x.swap(xn);

@@ -293,13 +293,87 @@ TEST(TrackingMpc, InnerQpIsReproducibleFromPredictionStateAndCostReference) {
         EXPECT_EQ(ref(j * q + p + m), 0.0);
       }
       ASSERT_EQ(inner.step(z, ref), dmpc::QpStatus::optimal) << k;
-      EXPECT_EQ(inner.sequence(), mpc.controller().sequence())
+      // Bitwise with a preview (the same products); to rounding for a constant r, whose steps
+      // at an exact target form f by the fused product (TrackingMpc::fused_maps).
+      const double tol = preview ? 0.0 : 1e-12;
+      EXPECT_LE((inner.sequence() - mpc.controller().sequence()).cwiseAbs().maxCoeff(),
+                tol * (1 + mpc.controller().sequence().cwiseAbs().maxCoeff()))
           << "preview " << preview << ", k " << k;
-      EXPECT_EQ(inner.input(), mpc.input()) << k;
+      EXPECT_LE((inner.input() - mpc.input()).cwiseAbs().maxCoeff(), tol) << k;
       limited += std::abs(std::abs(mpc.input()(0)) - 0.4) < 1e-12;
       x = Phi * x + Gamma * mpc.input() + Bv * v;
     }
     EXPECT_GT(limited, 0) << "the input limit was never active";
+  }
+}
+
+// The fused step (a constant r whose exact target lies within the input limits: f = G_z z + G_r r
+// from precomputed maps, the target formed when read) poses the inner QP of its own target. At
+// every step a copy of the inner Controller taken before it, stepped with (prediction_state(),
+// cost_reference()) — the unfused F_x z + F_r (r; u_s; 0; x_s) — gives the same input and plan
+// to rounding, and y_s = r while the target is reachable. The designs cover the default output
+// disturbance, an input disturbance, measured disturbances with a preview, a terminal cost (x_s
+// in the reference), an operating point and update_weights(); r alternates between reachable and
+// unreachable values (−0.3 ≤ u ≤ 0.5 binds), so fused and unfused steps follow each other.
+TEST(TrackingMpc, FusedStepPosesTheInnerQpOfItsTarget) {
+  const DisturbedPlant pl;
+  const MatrixXd &Phi = pl.Phi, &Gamma = pl.Gamma, &C = pl.C, &Bv = pl.Bv;
+  const dmpc::DiscreteModel<double> model(Phi, Gamma, C);
+  const VectorXd dc = C * (MatrixXd::Identity(2, 2) - Phi).lu().solve(Gamma);
+  for (int variant = 0; variant < 6; ++variant) {
+    Design d(model, 8, 3);
+    d.weights(MatrixXd::Identity(1, 1), 0.1 * MatrixXd::Identity(1, 1),
+              0.05 * MatrixXd::Identity(1, 1));
+    d.input_limits(-0.3, 0.5);
+    if (variant == 1) d.disturbance_model(dmpc::DisturbanceModel::input);
+    if (variant == 2) d.measured_disturbances(Bv, true);
+    if (variant == 3) {
+      d.state_measured().disturbance_model(dmpc::DisturbanceModel::none);
+      d.terminal_cost(true);
+    }
+    if (variant == 4)
+      d.operating_point((VectorXd(2) << 0.2, -0.1).finished(), VectorXd::Constant(1, 0.1),
+                        VectorXd::Constant(1, 0.3));
+    Tracking mpc(d);
+    if (variant == 5) {
+      ASSERT_TRUE(mpc.update_weights(2.0 * MatrixXd::Identity(1, 1),
+                                     0.05 * MatrixXd::Identity(1, 1),
+                                     0.2 * MatrixXd::Identity(1, 1)));
+    }
+    VectorXd x = VectorXd::Zero(2);
+    int reachable = 0, unreachable = 0;
+    for (int k = 0; k < 90; ++k) {
+      // Levels of the steady-state input u = r / dc: 0.3 and −0.2 lie within −0.3 ≤ u ≤ 0.5
+      // (up to the disturbances' share), 1.5 does not.
+      const double level = (k / 15) % 3 == 0 ? 0.3 : (k / 15) % 3 == 1 ? 1.5 : -0.2;
+      const VectorXd r = VectorXd::Constant(1, level * dc(0) + (variant == 4 ? 0.3 : 0.0));
+      const VectorXd v = VectorXd::Constant(1, k >= 40 ? 0.3 : 0.0);
+      auto inner = mpc.controller();
+      const VectorXd y = C * x + VectorXd::Constant(1, 0.05);  // an unmodelled output offset
+      const dmpc::QpStatus st = variant == 3   ? mpc.step_state(x, r)
+                                : variant == 2 ? mpc.step(y, r, v)
+                                               : mpc.step(y, r);
+      ASSERT_EQ(st, dmpc::QpStatus::optimal) << variant << " " << k;
+      ASSERT_EQ(inner.step(mpc.prediction_state(), mpc.cost_reference()), st);
+      const double scale = 1 + mpc.controller().sequence().cwiseAbs().maxCoeff();
+      EXPECT_LE((inner.sequence() - mpc.controller().sequence()).cwiseAbs().maxCoeff(),
+                1e-12 * scale)
+          << variant << " " << k;
+      EXPECT_LE((inner.input() - mpc.input()).cwiseAbs().maxCoeff(), 1e-12) << variant << " " << k;
+      EXPECT_GE(mpc.input()(0), -0.3 - 1e-15);
+      EXPECT_LE(mpc.input()(0), 0.5 + 1e-15);
+      if (mpc.target_status() == dmpc::TargetStatus::reachable) {
+        ++reachable;
+        EXPECT_NEAR(mpc.target_output()(0), r(0), 1e-9) << variant << " " << k;
+        EXPECT_LE(mpc.target_input()(0), 0.5 + 1e-12);
+        EXPECT_GE(mpc.target_input()(0), -0.3 - 1e-12);
+      } else {
+        ++unreachable;
+      }
+      x = Phi * x + Gamma * mpc.input() + (variant == 2 ? (Bv * v).eval() : VectorXd::Zero(2));
+    }
+    EXPECT_GT(reachable, 30) << variant;
+    EXPECT_GT(unreachable, 5) << variant;
   }
 }
 

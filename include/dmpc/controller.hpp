@@ -198,6 +198,12 @@ class Controller {
                  Scalar(1), false);
     const Matrix& Fr = nr == model_.outputs() ? F_r_target_ : cost_.F_r;
     detail::gemv(nU, nr, Fr.data(), Fr.rows(), rk_.data(), f_.data(), Scalar(1), true);
+    return solve_formed(nU, m);
+  }
+
+ private:
+  // The rest of a step once x[k] is in xk_ and f in f_: b and b_eq, the solve, the first block.
+  QpStatus solve_formed(Index nU, Index m) {
     if (!detail::all_finite(f_.head(nU))) return fallback(QpStatus::invalid_input);  // overflowed
     // b = b0 + B_x x + B_u u[k−1], b_eq = b_eq0 + B_eq_x x.
     cons_.rhs_into(xk_.data(), u_prev_.data(), b_.data(), used_.B_x, used_.B_u);
@@ -219,7 +225,18 @@ class Controller {
     apply_first_block(m);
     return status_;
   }
+  // TrackingMpc's step when its layer is one affine map (see TrackingMpc::fused_maps): f =
+  // G_z z + G_r r formed from precomputed maps instead of F_x z + F_r (r; u_s; 0; x_s), then as
+  // step(). z has the model's size and r p entries, both finite (checked by the caller).
+  QpStatus step_fused(const Vector& z, const Scalar* r, const Matrix& Gz, const Matrix& Gr) {
+    const Index nU = cons_.decision_size;
+    xk_ = z;
+    detail::gemv(nU, Gz.cols(), Gz.data(), Gz.rows(), xk_.data(), f_.data(), Scalar(1), false);
+    detail::gemv(nU, Gr.cols(), Gr.data(), Gr.rows(), r, f_.data(), Scalar(1), true);
+    return solve_formed(nU, model_.inputs());
+  }
 
+ public:
   /// Input to apply at step k (u[k] = u[k−1] + Δu[k] in increment mode).
   const InputVector& input() const { return u_; }
   /// Δu[k] = first block of U in increment mode, u[k] − u[k−1] otherwise.

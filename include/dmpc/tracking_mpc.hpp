@@ -439,11 +439,17 @@ class TrackingMpc {
   /// How the last target was obtained.
   TargetStatus target_status() const { return target_status_; }
   /// Steady-state target state x_s (n).
-  const Vector& target_state() const { return xs_; }
+  const Vector& target_state() const {
+    materialize_target();
+    return xs_;
+  }
   /// Steady-state target input u_s (m).
   const Vector& target_input() const { return us_; }
   /// Output at the target, C x_s + C_d d̂ + c_y (= r when reachable).
-  const Vector& target_output() const { return ys_; }
+  const Vector& target_output() const {
+    materialize_target();
+    return ys_;
+  }
   /// Plant-state estimate x̂[k|k] used by the last step (n).
   auto state_estimate() const { return xhat_.head(n_); }
   /// Disturbance estimate d̂[k|k] used by the last step (n_d).
@@ -468,11 +474,16 @@ class TrackingMpc {
   /// The inner Controller's state z = [x̂; d̂; w; u[k−1]; u[k−2]; 1] of the last step that
   /// reached the QP (see the class comment; u[k−2] is not read by the prediction and held at 0).
   /// With cost_reference(), the inner QP of that step: a copy of controller() taken before
-  /// it, stepped with (prediction_state(), cost_reference()), poses and solves the same QP.
+  /// it, stepped with (prediction_state(), cost_reference()), poses and solves the same QP (to
+  /// rounding: a step whose target is the exact map's forms f by one fused product, see
+  /// fused_maps()).
   const Vector& prediction_state() const { return z_; }
   /// The reference of the inner Controller's cost outputs at that step: [r; u_s; 0] per step
   /// (and x_s with a terminal cost) — q entries for a constant r, Np·q with a preview.
-  auto cost_reference() const { return rz_.head(rz_len_); }
+  auto cost_reference() const {
+    materialize_target();
+    return rz_.head(rz_len_);
+  }
 
   /// Sets u[k−1] (default u_op). Set-up call: throws on a wrong size or non-finite entry.
   template <typename DU>
@@ -509,6 +520,7 @@ class TrackingMpc {
   bool update_weights(const Eigen::MatrixBase<DQ>& Qy, const Eigen::MatrixBase<DR>& Ru,
                       const Eigen::MatrixBase<DD>& Rdu) {
     if (P_term_.size() > 0) return false;
+    materialize_target();  // the last step's target, from the maps it was computed with
     if (Qy.rows() != p_ || Qy.cols() != p_ || Ru.rows() != m_ || Ru.cols() != m_ ||
         Rdu.rows() != m_ || Rdu.cols() != m_)
       return false;
@@ -610,6 +622,7 @@ class TrackingMpc {
     std::size_t s = ctrl_.memory_bytes() + target_eq_.memory_bytes() + target_ls_.memory_bytes();
     s += bytes_of(T_r_) + bytes_of(T_d_) + bytes_of(T_v_) + bytes_of(t0_) + bytes_of(z_);
     s += bytes_of(rz_) + bytes_of(ue_) + bytes_of(xhat_) + bytes_of(rhs_eq_) + bytes_of(f_ls_);
+    s += bytes_of(Gz_) + bytes_of(Gr_) + bytes_of(pend_) + bytes_of(us_c_);
     return s;
   }
 
@@ -963,6 +976,10 @@ class TrackingMpc {
     B_ws_ = Matrix::Zero(nv + ne, ne + 1);
     Qstep_ = Matrix::Zero(q_, q_);
     zero_R_ = Matrix::Zero(m, m);
+    Gz_ = Matrix::Zero(ctrl_.cons_.decision_size, ctrl_.model().states());
+    Gr_ = Matrix::Zero(ctrl_.cons_.decision_size, p);
+    pend_ = Vector::Zero(p + nd_ + nv_);
+    us_c_ = Vector::Zero(m);
     detail::require(target_weights(), "TrackingMpc: target calculation: internal error");
   }
 
@@ -973,6 +990,7 @@ class TrackingMpc {
   bool target_weights() {
     const Index n = n_, m = m_, p = p_, nv = n + m, ne = n + p;
     const Scalar eps = Eigen::NumTraits<Scalar>::epsilon();
+    fused_ = false;
     bool ru_pd = m > 0;
     if (ru_pd) {
       Rchk_ = Ru_;
@@ -1024,7 +1042,68 @@ class TrackingMpc {
     t0_ = B_ws_.block(0, ne, nv, 1);
     t0_.noalias() += Tx.lazyProduct(c_x_);
     t0_.noalias() -= Ty.lazyProduct(c_y_);
+    fused_maps();
     return true;
+  }
+
+  // The layer as one affine map, for the steps whose target is the exact map's (reachable
+  // within the input limits, constant r): the inner Controller's f = F_x z + F_r,t (r; u_s; 0;
+  // x_s) with [x_s; u_s] = t_0 + T_r r + T_d d̂ + T_v v, and d̂, v entries of z, is
+  // f = G_z z + G_r r with
+  //   G_r = F_r,t(:, r) + F_u T_r,u + F_xs T_r,x,
+  //   G_z = F_x + (F_u T_·,u + F_xs T_·,x) on the columns of d̂, of v (the last previewed block)
+  //         and of the constant 1 (t_0),
+  // F_u, F_xs the columns of F_r,t that multiply u_s and x_s. One product instead of the target's
+  // four and the reference block (issue 12's P1: the layer's small operations cost as much as
+  // the solve). Refreshed with the target's map (target_weights()); no allocation (lazy
+  // products into the matrices sized by target_setup()).
+  void fused_maps() {
+    const Index n = n_, m = m_, p = p_, nz = Gz_.cols();
+    const auto& Fx = ctrl_.cost_.F_x;
+    const Matrix& Ft = ctrl_.F_r_target_;
+    if (Fx.rows() != Gz_.rows() || Fx.cols() != nz || Ft.cols() != q_) return;  // not this layout
+    const bool with_xs = q_ > p + 2 * m;
+    const auto Fu = Ft.middleCols(p, m);
+    Gz_ = Fx;
+    Gr_ = Ft.leftCols(p);
+    Gr_.noalias() += Fu.lazyProduct(T_r_.bottomRows(m));
+    Gz_.middleCols(n, nd_).noalias() += Fu.lazyProduct(T_d_.bottomRows(m));
+    if (nv_ > 0)
+      Gz_.middleCols(n + nd_ + nw_ - nv_, nv_).noalias() += Fu.lazyProduct(T_v_.bottomRows(m));
+    Gz_.col(nz - 1).noalias() += Fu.lazyProduct(t0_.tail(m));
+    if (with_xs) {
+      const auto Fxs = Ft.middleCols(p + 2 * m, n);
+      Gr_.noalias() += Fxs.lazyProduct(T_r_.topRows(n));
+      Gz_.middleCols(n, nd_).noalias() += Fxs.lazyProduct(T_d_.topRows(n));
+      if (nv_ > 0)
+        Gz_.middleCols(n + nd_ + nw_ - nv_, nv_).noalias() += Fxs.lazyProduct(T_v_.topRows(n));
+      Gz_.col(nz - 1).noalias() += Fxs.lazyProduct(t0_.head(n));
+    }
+    fused_ = Gz_.allFinite() && Gr_.allFinite();
+  }
+
+  // The target of a fused step, formed when first read: [x_s; u_s] from the exact map and the
+  // inputs the step used (pend_ = [r; d̂; v]), y_s and the reference block. u_s is the one the
+  // step computed (its bounds were tested on it).
+  void materialize_target() const {
+    if (!target_pending_) return;
+    target_pending_ = false;
+    const Scalar* rp = pend_.data();
+    const Scalar* dp = rp + p_;
+    const Scalar* vp = dp + nd_;
+    v_ = t0_;
+    mv(T_r_, rp, v_.data(), Scalar(1));
+    mv(T_d_, dp, v_.data(), Scalar(1));
+    if (nv_ > 0) mv(T_v_, vp, v_.data(), Scalar(1));
+    xs_ = v_.head(n_);
+    ys_ = c_y_;
+    mv(C_, xs_.data(), ys_.data(), Scalar(1));
+    mv(Cd_, dp, ys_.data(), Scalar(1));
+    auto blk = rz_.head(q_);
+    blk.head(p_) = pend_.head(p_);
+    blk.segment(p_, m_) = us_;
+    blk.segment(p_ + m_, m_).setZero();
+    if (q_ > p_ + 2 * m_) blk.tail(n_) = xs_;
   }
 
   // update_model() after its checks: the new plant model and operating point are in mu_Phi_ …
@@ -1032,6 +1111,7 @@ class TrackingMpc {
   // target solvers, then the Controller) come first, and are undone if a later one refuses.
   bool install_model() {
     if (P_term_.size() > 0 || !est_->accepts_model_updates()) return false;
+    materialize_target();  // the last step's target, from the maps it was computed with
     const Index n = n_, m = m_, p = p_, nd = nd_, i1 = mu_Phi_z_.cols() - 1;
     // c_x = x_op + f_op − Φ x_op − Γ u_op − B_v d_op, c_y = y_op − C x_op.
     mu_cx_ = mu_xop_ + mu_fop_;
@@ -1146,12 +1226,38 @@ class TrackingMpc {
     if (est_status_ != ObserverStatus::ok || !r_ok || !v_ok) return reject(QpStatus::invalid_input);
     xhat_ = est_->estimate();
     r_end_ = r.tail(p_);
-    compute_target();
     // z = [x̂; d̂; w; u[k−1]; ·; 1] and the reference of the cost outputs.
     const Index iw = n_ + nd_, iu = iw + nw_;
     z_.head(n_ + nd_) = xhat_;
     if (nv_ > 0) z_.segment(iw, nw_) = v_last_;
     z_.segment(iu, m_) = ctrl_.previous_input();
+    if (fused_ && r.size() == p_) {
+      // u_s from the exact target's map (its last m rows): if it is within the input limits the
+      // target is the exact one and the step is one product (fused_maps()); x_s, y_s and the
+      // reference block are formed when read.
+      const Scalar* dp = xhat_.data() + n_;
+      const Scalar* vp = nv_ > 0 ? v_last_.data() + (v_last_.size() - nv_) : nullptr;
+      const Index ld = n_ + m_;
+      for (Index c = 0; c < m_; ++c) us_c_(c) = t0_(n_ + c);
+      detail::gemv<Scalar>(m_, p_, T_r_.data() + n_, ld, r_end_.data(), us_c_.data(), Scalar(1),
+                           true);
+      detail::gemv<Scalar>(m_, nd_, T_d_.data() + n_, ld, dp, us_c_.data(), Scalar(1), true);
+      if (nv_ > 0)
+        detail::gemv<Scalar>(m_, nv_, T_v_.data() + n_, ld, vp, us_c_.data(), Scalar(1), true);
+      if (within_bounds(us_c_) && detail::all_finite(us_c_)) {
+        us_ = us_c_;  // (a pending target of the step before is superseded, not formed)
+        for (Index i = 0; i < p_; ++i) pend_(i) = r_end_(i);
+        for (Index i = 0; i < nd_; ++i) pend_(p_ + i) = dp[i];
+        for (Index i = 0; i < nv_; ++i) pend_(p_ + nd_ + i) = vp[i];
+        target_pending_ = true;
+        target_status_ = TargetStatus::reachable;
+        rz_len_ = q_;
+        const QpStatus s = ctrl_.step_fused(z_, r_end_.data(), Gz_, Gr_);
+        advance();
+        return s;
+      }
+    }
+    compute_target();
     if (r.size() == p_) {  // a constant target: one block, the Controller's F_r (1 ⊗ I) form
       auto blk = rz_.head(q_);
       blk.head(p_) = r;
@@ -1189,6 +1295,7 @@ class TrackingMpc {
   }
 
   void compute_target() {
+    materialize_target();  // a fused step's target is the previous one if this one fails
     bool done = false;
     // Products through detail::gemv (plain loops at P1's sizes, where Eigen's dispatch costs
     // more than the arithmetic); the disturbance and measured-disturbance estimates are the
@@ -1277,7 +1384,14 @@ class TrackingMpc {
   Vector f_eq_, f_ls0_;  // constant linear terms of the target QPs
   Matrix Ru_, E_, CQC_, Rs_, Rchk_, H_eq_, H_ls_, K_ws_, B_ws_, Qstep_, zero_R_;  // target
   Index rz_len_ = 0;  // entries of rz_ the last step passed to the Controller
-  Vector ue_, z_, rz_, xhat_, v_last_, xs_, us_, ys_, rhs_eq_, f_ls_, b_bounds_, v_, r_end_;
+  Vector ue_, z_, xhat_, v_last_, us_, rhs_eq_, f_ls_, b_bounds_, r_end_;
+  mutable Vector rz_, xs_, ys_, v_;  // formed when read after a fused step (materialize_target)
+  // The fused step (fused_maps()): f = G_z z + G_r r; pend_ = [r; d̂; v] of a fused step whose
+  // x_s, y_s and reference block are not formed yet (target_pending_); us_c_ the candidate u_s.
+  Matrix Gz_, Gr_;
+  Vector pend_, us_c_;
+  bool fused_ = false;
+  mutable bool target_pending_ = false;
   ObserverStatus est_status_ = ObserverStatus::ok;
   TargetStatus target_status_ = TargetStatus::reachable;
   // update_model(): the operating point's other terms, what follows the model, workspaces.

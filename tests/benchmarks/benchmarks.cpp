@@ -335,7 +335,9 @@ void tracking_step(benchmark::State& state, const TrackingCase& tc) {
     }
     const Vec u_last = mpc.input();
     for (std::size_t k = 0; k < z.size(); ++k) ti.time([&] { inner.step(z[k], ref[k]); });
-    differ += inner.input() != u_last;  // the same QPs: the same last input, bitwise
+    // The same QPs: the same last input, to rounding (a fused step forms f by one product).
+    differ +=
+        (inner.input() - u_last).cwiseAbs().maxCoeff() > 1e-12 * (1 + u_last.cwiseAbs().maxCoeff());
   }
   const auto step = t.report(state), in = ti.report(state, "inner_");
   state.counters["per_inner_med"] = in.med > 0 ? step.med / in.med : 0;

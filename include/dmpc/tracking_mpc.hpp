@@ -1067,14 +1067,14 @@ class TrackingMpc {
     Gz_ = Fx;
     Gr_ = Ft.leftCols(p);
     Gr_.noalias() += Fu.lazyProduct(T_r_.bottomRows(m));
-    Gz_.middleCols(n, nd_).noalias() += Fu.lazyProduct(T_d_.bottomRows(m));
+    if (nd_ > 0) Gz_.middleCols(n, nd_).noalias() += Fu.lazyProduct(T_d_.bottomRows(m));
     if (nv_ > 0)
       Gz_.middleCols(n + nd_ + nw_ - nv_, nv_).noalias() += Fu.lazyProduct(T_v_.bottomRows(m));
     Gz_.col(nz - 1).noalias() += Fu.lazyProduct(t0_.tail(m));
     if (with_xs) {
       const auto Fxs = Ft.middleCols(p + 2 * m, n);
       Gr_.noalias() += Fxs.lazyProduct(T_r_.topRows(n));
-      Gz_.middleCols(n, nd_).noalias() += Fxs.lazyProduct(T_d_.topRows(n));
+      if (nd_ > 0) Gz_.middleCols(n, nd_).noalias() += Fxs.lazyProduct(T_d_.topRows(n));
       if (nv_ > 0)
         Gz_.middleCols(n + nd_ + nw_ - nv_, nv_).noalias() += Fxs.lazyProduct(T_v_.topRows(n));
       Gz_.col(nz - 1).noalias() += Fxs.lazyProduct(t0_.head(n));
@@ -1241,7 +1241,8 @@ class TrackingMpc {
       for (Index c = 0; c < m_; ++c) us_c_(c) = t0_(n_ + c);
       detail::gemv<Scalar>(m_, p_, T_r_.data() + n_, ld, r_end_.data(), us_c_.data(), Scalar(1),
                            true);
-      detail::gemv<Scalar>(m_, nd_, T_d_.data() + n_, ld, dp, us_c_.data(), Scalar(1), true);
+      if (nd_ > 0)  // (no pointer arithmetic on an empty map)
+        detail::gemv<Scalar>(m_, nd_, T_d_.data() + n_, ld, dp, us_c_.data(), Scalar(1), true);
       if (nv_ > 0)
         detail::gemv<Scalar>(m_, nv_, T_v_.data() + n_, ld, vp, us_c_.data(), Scalar(1), true);
       if (within_bounds(us_c_) && detail::all_finite(us_c_)) {

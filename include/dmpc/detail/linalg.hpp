@@ -120,10 +120,42 @@ inline void gemv(Index rows, Index cols, const Scalar* A, Index lda, const Scala
     gemv_large<Scalar>(rows, cols, A, lda, x, y, alpha, add);
     return;
   }
-  // Plain loops (Eigen's GEMV set-up costs more than the work), one row at a time so that the
-  // sum stays in a register (updating y column by column waits on each store); the same
-  // operations in the same order as y_i += a_ij (alpha x_j) over j.
-  for (Index i = 0; i < rows; ++i) {
+  // Plain loops (Eigen's GEMV set-up costs more than the work), the sums in registers (updating
+  // y column by column waits on each store), four rows at a time: one row's sum is a chain of
+  // dependent additions, and four independent chains (one vector register, A's columns being
+  // contiguous) take the time of one. Per row the same operations in the same order as
+  // y_i += a_ij (alpha x_j) over j, so the result does not depend on the blocking. (Then two
+  // rows, then one.)
+  Index i = 0;
+  for (; i + 4 <= rows; i += 4) {
+    Scalar s0 = add ? y[i] : Scalar(0), s1 = add ? y[i + 1] : Scalar(0);
+    Scalar s2 = add ? y[i + 2] : Scalar(0), s3 = add ? y[i + 3] : Scalar(0);
+    for (Index j = 0; j < cols; ++j) {
+      const Scalar* a = A + i + j * lda;
+      const Scalar xj = alpha * x[j];
+      s0 += a[0] * xj;
+      s1 += a[1] * xj;
+      s2 += a[2] * xj;
+      s3 += a[3] * xj;
+    }
+    y[i] = s0;
+    y[i + 1] = s1;
+    y[i + 2] = s2;
+    y[i + 3] = s3;
+  }
+  if (i + 2 <= rows) {
+    Scalar s0 = add ? y[i] : Scalar(0), s1 = add ? y[i + 1] : Scalar(0);
+    for (Index j = 0; j < cols; ++j) {
+      const Scalar* a = A + i + j * lda;
+      const Scalar xj = alpha * x[j];
+      s0 += a[0] * xj;
+      s1 += a[1] * xj;
+    }
+    y[i] = s0;
+    y[i + 1] = s1;
+    i += 2;
+  }
+  if (i < rows) {
     Scalar s = add ? y[i] : Scalar(0);
     for (Index j = 0; j < cols; ++j) s += A[i + j * lda] * (alpha * x[j]);
     y[i] = s;

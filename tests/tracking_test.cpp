@@ -208,6 +208,16 @@ struct DisturbedPlant {
   MatrixXd Gamma = (MatrixXd(2, 1) << 0.0, 0.3).finished();
   MatrixXd C = (MatrixXd(1, 2) << 1.0, 0.0).finished();
   MatrixXd Bv = (MatrixXd(2, 1) << 0.3, 0.0).finished();
+  // The design of the fused-step tests: Np = 8, Nu = 3, −0.3 ≤ u ≤ 0.5.
+  Design design() const {
+    Design d(dmpc::DiscreteModel<double>(Phi, Gamma, C), 8, 3);
+    d.weights(MatrixXd::Identity(1, 1), 0.1 * MatrixXd::Identity(1, 1),
+              0.05 * MatrixXd::Identity(1, 1));
+    d.input_limits(-0.3, 0.5);
+    return d;
+  }
+  // The steady-state gain C (I − Φ)⁻¹ Γ.
+  VectorXd dc_gain() const { return C * (MatrixXd::Identity(2, 2) - Phi).lu().solve(Gamma); }
 };
 
 // A measured disturbance is rejected by feedforward (smaller peak than with feedback only),
@@ -318,13 +328,9 @@ TEST(TrackingMpc, InnerQpIsReproducibleFromPredictionStateAndCostReference) {
 TEST(TrackingMpc, FusedStepPosesTheInnerQpOfItsTarget) {
   const DisturbedPlant pl;
   const MatrixXd &Phi = pl.Phi, &Gamma = pl.Gamma, &C = pl.C, &Bv = pl.Bv;
-  const dmpc::DiscreteModel<double> model(Phi, Gamma, C);
-  const VectorXd dc = C * (MatrixXd::Identity(2, 2) - Phi).lu().solve(Gamma);
+  const VectorXd dc = pl.dc_gain();
   for (int variant = 0; variant < 6; ++variant) {
-    Design d(model, 8, 3);
-    d.weights(MatrixXd::Identity(1, 1), 0.1 * MatrixXd::Identity(1, 1),
-              0.05 * MatrixXd::Identity(1, 1));
-    d.input_limits(-0.3, 0.5);
+    Design d = pl.design();
     if (variant == 1) d.disturbance_model(dmpc::DisturbanceModel::input);
     if (variant == 2) d.measured_disturbances(Bv, true);
     if (variant == 3) {
@@ -374,6 +380,79 @@ TEST(TrackingMpc, FusedStepPosesTheInnerQpOfItsTarget) {
     }
     EXPECT_GT(reachable, 30) << variant;
     EXPECT_GT(unreachable, 5) << variant;
+  }
+}
+
+// The step runs its estimator's equations: a clone of estimator() taken at construction and
+// driven by correct(y), predict([u; v]) with the same measurements and applied inputs holds the
+// same x̂[k|k] (state_estimate(), disturbance_estimate()), innovation and x̂[k+1|k] (to rounding:
+// a steady Kalman filter's or Luenberger estimator's correction is composed with the target
+// and f, see TrackingMpc::gain_maps), on every path of a step: the exact target, a target at
+// the limits, a previewed reference, a bad reference (the estimate is corrected, the fallback
+// applied) and a bad measurement (open-loop prediction).
+TEST(TrackingMpc, StepRunsItsEstimatorsEquations) {
+  const DisturbedPlant pl;
+  const MatrixXd &Phi = pl.Phi, &Gamma = pl.Gamma, &C = pl.C, &Bv = pl.Bv;
+  const VectorXd dc = pl.dc_gain();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (int variant = 0; variant < 8; ++variant) {
+    Design d = pl.design();
+    if (variant == 1) d.disturbance_model(dmpc::DisturbanceModel::input);
+    if (variant == 2) d.measured_disturbances(Bv, true);
+    if (variant == 3) d.state_measured();  // a steady Kalman filter on [x; d], x measured
+    if (variant == 4)
+      d.operating_point((VectorXd(2) << 0.2, -0.1).finished(), VectorXd::Constant(1, 0.1),
+                        VectorXd::Constant(1, 0.3));
+    if (variant == 5) d.luenberger(Eigen::Vector3d(0.5, 0.6, 0.7));
+    if (variant == 6)  // with a cross covariance: D = L − Φ M ≠ 0 in the prediction
+      d.kalman(0.01 * MatrixXd::Identity(3, 3), MatrixXd::Identity(1, 1),
+               Eigen::Vector3d(0.002, -0.001, 0.003));
+    if (variant == 7)  // not a gain estimator: the estimator's own calls
+      d.time_varying_kalman(0.01 * MatrixXd::Identity(3, 3), MatrixXd::Identity(1, 1),
+                            MatrixXd::Identity(3, 3));
+    Tracking mpc(d);
+    const auto est = mpc.estimator().clone();
+    const Index ne = est->states();
+    VectorXd x = VectorXd::Zero(2);
+    for (int k = 0; k < 80; ++k) {
+      const double level = (k / 10) % 3 == 0 ? 0.3 : (k / 10) % 3 == 1 ? 1.5 : -0.2;
+      VectorXd r = VectorXd::Constant(1, level * dc(0) + (variant == 4 ? 0.3 : 0.0));
+      if (k >= 60 && k < 64) r = VectorXd::LinSpaced(8, r(0), 2 * r(0));  // a preview
+      if (k == 65) r(0) = nan;
+      const VectorXd v = VectorXd::Constant(1, k >= 40 ? 0.3 : 0.0);
+      VectorXd y = variant == 3 ? x : VectorXd(C * x + VectorXd::Constant(1, 0.05));
+      if (k == 70) y(0) = nan;
+      if (variant == 3)
+        mpc.step_state(y, r);
+      else if (variant == 2)
+        mpc.step(y, r, v);
+      else
+        mpc.step(y, r);
+      // The clone: correct(y), then predict([u; v]) with the input the step applied.
+      const bool corrected = est->correct(y) == dmpc::ObserverStatus::ok;
+      EXPECT_EQ(corrected, k != 70) << variant << " " << k;
+      const double sx = 1 + est->estimate().cwiseAbs().maxCoeff();
+      if (corrected && k != 65) {  // (a rejected step used no estimate: state_estimate() is
+                                   // the last step's, the estimator is corrected all the same)
+        VectorXd xk(ne);
+        xk << mpc.state_estimate(), mpc.disturbance_estimate();
+        EXPECT_LE((xk - est->estimate()).cwiseAbs().maxCoeff(), 1e-12 * sx) << variant << " " << k;
+      }
+      if (corrected) {
+        EXPECT_LE((mpc.estimator().innovation() - est->innovation()).cwiseAbs().maxCoeff(),
+                  1e-12 * sx)
+            << variant << " " << k;
+      }
+      VectorXd ue(est->inputs());
+      ue.head(1) = mpc.input();
+      if (variant == 2) ue.tail(1) = v;
+      ASSERT_EQ(est->predict(ue), dmpc::ObserverStatus::ok);
+      EXPECT_LE((mpc.estimator().estimate() - est->estimate()).cwiseAbs().maxCoeff(), 1e-12 * sx)
+          << variant << " " << k;
+      EXPECT_GE(mpc.input()(0), -0.3 - 1e-15);
+      EXPECT_LE(mpc.input()(0), 0.5 + 1e-15);
+      x = Phi * x + Gamma * mpc.input() + (variant == 2 ? (Bv * v).eval() : VectorXd::Zero(2));
+    }
   }
 }
 

@@ -235,6 +235,13 @@ class Controller {
     detail::gemv(nU, Gr.cols(), Gr.data(), Gr.rows(), r, f_.data(), Scalar(1), true);
     return solve_formed(nU, model_.inputs());
   }
+  // As above with f formed by TrackingMpc (nU entries at f; TrackingMpc::gain_maps).
+  QpStatus step_fused(const Vector& z, const Scalar* f) {
+    const Index nU = cons_.decision_size;
+    for (Index i = 0; i < z.size(); ++i) xk_(i) = z(i);
+    for (Index i = 0; i < nU; ++i) f_(i) = f[i];
+    return solve_formed(nU, model_.inputs());
+  }
 
  public:
   /// Input to apply at step k (u[k] = u[k−1] + Δu[k] in increment mode).

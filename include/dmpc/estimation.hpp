@@ -109,6 +109,9 @@ enum class LuenbergerForm {
   predictor,
 };
 
+template <typename Scalar, typename Solver>
+class TrackingMpc;
+
 namespace detail {
 
 /// Estimate, innovation, operating point, sizes and the set-up calls shared by all estimators.
@@ -244,16 +247,24 @@ class ModelEstimatorCore : public EstimatorCore<Scalar> {
                     const Eigen::Ref<const MatrixX<Scalar>>& C) {
     return detail::assign_model_matrices(Phi_, Gamma_, C_, Phi, Gamma, C);
   }
-  /// e ← y − y_op − C x̂.
+  /// e ← y − y_op − C x̂. (The short vector operations of the step are plain loops: Eigen's
+  /// assignment of dynamic vectors is an out-of-line call each, which costs more than P1's three
+  /// entries; docs/performance.md.)
   void innovate(const Eigen::Ref<const VectorX<Scalar>>& y) {
-    this->e_ = y - this->y_op_;
+    Scalar* e = this->e_.data();
+    const Scalar* y0 = this->y_op_.data();
+    for (Index i = 0; i < this->e_.size(); ++i) e[i] = y(i) - y0[i];
     gemv<Scalar>(C_.rows(), C_.cols(), C_.data(), C_.rows(), this->x_.data(), this->e_.data(),
                  Scalar(-1), true);
   }
   /// next ← Φ x̂ + Γ (u − u_op) + drive.
   void propagate(const Eigen::Ref<const VectorX<Scalar>>& u) {
-    this->du_ = u - this->u_op_;
-    this->next_ = this->drive_;
+    Scalar* du = this->du_.data();
+    const Scalar* u0 = this->u_op_.data();
+    for (Index i = 0; i < this->du_.size(); ++i) du[i] = u(i) - u0[i];
+    Scalar* next = this->next_.data();
+    const Scalar* drive = this->drive_.data();
+    for (Index i = 0; i < this->next_.size(); ++i) next[i] = drive[i];
     gemv<Scalar>(Phi_.rows(), Phi_.cols(), Phi_.data(), Phi_.rows(), this->x_.data(),
                  this->next_.data(), Scalar(1), true);
     gemv<Scalar>(Gamma_.rows(), Gamma_.cols(), Gamma_.data(), Gamma_.rows(), this->du_.data(),
@@ -289,7 +300,7 @@ class GainEstimator : public ModelEstimatorCore<Scalar> {
     if (corrected_)
       gemv<Scalar>(D_.rows(), D_.cols(), D_.data(), D_.rows(), this->e_.data(), this->next_.data(),
                    Scalar(1), true);
-    this->x_ = this->next_;
+    this->x_.swap(this->next_);  // (same sizes: the storage is exchanged, nothing copied)
     corrected_ = false;
     return ObserverStatus::ok;
   }
@@ -303,7 +314,7 @@ class GainEstimator : public ModelEstimatorCore<Scalar> {
     this->propagate(u);
     gemv<Scalar>(L_.rows(), L_.cols(), L_.data(), L_.rows(), this->e_.data(), this->next_.data(),
                  Scalar(1), true);
-    this->x_ = this->next_;
+    this->x_.swap(this->next_);
     corrected_ = false;
     return ObserverStatus::ok;
   }
@@ -327,6 +338,11 @@ class GainEstimator : public ModelEstimatorCore<Scalar> {
     eig_ = general_eigenvalues<Scalar>(Phi - multiply(L, C));
   }
   void on_reset() override { corrected_ = false; }
+
+  // TrackingMpc composes the correction and prediction with its own maps (its gain_maps())
+  // and sets the estimate, innovation and corrected_ as correct() / predict() would.
+  template <typename S, typename Solver>
+  friend class dmpc::TrackingMpc;
 
   MatrixX<Scalar> M_, L_, D_;  // D = L − Φ M
   VectorX<std::complex<Scalar>> eig_;
@@ -618,7 +634,7 @@ class KalmanFilter : public detail::ModelEstimatorCore<Scalar> {
       P_ += Qd_;
     }
     detail::symmetrise_in_place(P_);
-    this->x_ = this->next_;
+    this->x_.swap(this->next_);  // (same sizes: the storage is exchanged)
     corrected_ = false;
   }
 

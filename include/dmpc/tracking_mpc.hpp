@@ -24,6 +24,7 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <typeinfo>
 #include <vector>
 
 #include "dmpc/constraints.hpp"
@@ -454,7 +455,10 @@ class TrackingMpc {
   auto state_estimate() const { return xhat_.head(n_); }
   /// Disturbance estimate d̂[k|k] used by the last step (n_d).
   auto disturbance_estimate() const { return xhat_.tail(nd_); }
-  /// The estimator (its gain, covariance, innovation); its state is [x; d].
+  /// The estimator (its gain, covariance, innovation); its state is [x; d]. After a step it
+  /// holds x̂[k+1|k] and that step's innovation, as if the step had called correct(y) and then
+  /// predict([u; v]) (for a SteadyKalmanFilter or LuenbergerEstimator the step computes both in
+  /// its own products: docs/theory.md, "The estimator in the same products").
   const StateEstimator<Scalar>& estimator() const { return *est_; }
   /// The inner Controller: W, Z, H, the stacked constraints, the solver.
   const Inner& controller() const { return ctrl_; }
@@ -623,6 +627,7 @@ class TrackingMpc {
     s += bytes_of(T_r_) + bytes_of(T_d_) + bytes_of(T_v_) + bytes_of(t0_) + bytes_of(z_);
     s += bytes_of(rz_) + bytes_of(ue_) + bytes_of(xhat_) + bytes_of(rhs_eq_) + bytes_of(f_ls_);
     s += bytes_of(Gz_) + bytes_of(Gr_) + bytes_of(pend_) + bytes_of(us_c_);
+    s += bytes_of(Gc_) + bytes_of(Gp_) + bytes_of(Xc_) + bytes_of(s_) + bytes_of(o_);
     return s;
   }
 
@@ -822,7 +827,13 @@ class TrackingMpc {
     bd_is_gamma_ = pr.bd_is_gamma;
     for (std::size_t g = 0; g < d.decls_.size(); ++g)
       if (d.decls_[g].kind == Design::Kind::output) output_groups_.push_back(Index(g));
+    {
+      const StateEstimator<Scalar>& e = *est_;
+      gain_est_ = typeid(e) == typeid(SteadyKalmanFilter<Scalar>) ||
+                  typeid(e) == typeid(LuenbergerEstimator<Scalar>);
+    }
     target_setup();
+    gain_maps();  // (again: target_setup() builds them only for an exact target)
     ue_ = Vector::Zero(m_ + nv_);
     z_ = Vector::Zero(pr.nz);
     z_(pr.nz - 1) = 1;
@@ -980,6 +991,16 @@ class TrackingMpc {
     Gr_ = Matrix::Zero(ctrl_.cons_.decision_size, p);
     pend_ = Vector::Zero(p + nd_ + nv_);
     us_c_ = Vector::Zero(m);
+    if (gain_est_) {                                    // the maps of gain_maps()
+      const Index nxe = n + nd_, pe = est_->outputs();  // the estimator's states, outputs
+      const Index ns = nxe + pe + p + nw_ + m + 1, np = nxe + pe + m + nv_ + 1;
+      Gc_ = Matrix::Zero(np + ctrl_.cons_.decision_size, ns);
+      Gp_ = Matrix::Zero(nxe, np);
+      s_ = Vector::Zero(ns);
+      s_(ns - 1) = 1;
+      o_ = Vector::Zero(Gc_.rows());
+      Xc_ = Matrix::Zero(nxe, ns);
+    }
     detail::require(target_weights(), "TrackingMpc: target calculation: internal error");
   }
 
@@ -1080,6 +1101,75 @@ class TrackingMpc {
       Gz_.col(nz - 1).noalias() += Fxs.lazyProduct(t0_.head(n));
     }
     fused_ = Gz_.allFinite() && Gr_.allFinite();
+    gain_maps();
+  }
+
+  // A gain estimator's correction and prediction (SteadyKalmanFilter, LuenbergerEstimator:
+  // x̂[k|k] = x̂ + M e, e = y − y_op − C_e x̂; x̂[k+1|k] = Φ_e x̂[k|k] + Γ_e (u − u_op) + drive +
+  // D e, D = L − Φ_e M) composed with the target and f, so that the layer's step has two
+  // products of its own instead of seven (issue 12's P1, where each product is a call that
+  // costs more than its 1–9 multiplications). On s = [x̂[k|k−1]; y; r; w; u[k−1]; 1]:
+  //   o = [x̂[k|k]; e; u_s; v[k]; 1; f] = G_c s,
+  //       x̂[k|k] = (I − M C_e) x̂[k|k−1] + M y − M y_op,
+  //       u_s = t_0,u + T_r,u r + T_d,u d̂[k|k] + T_v,u v (v the last block of w),
+  //       f = fused_maps()' G_z z + G_r r with z's x̂ by its map;
+  //   x̂[k+1|k] = G_p [x̂[k|k]; e; u[k]; v[k]; 1] (u[k] written over u_s),
+  //       G_p = [Φ_e, D, Γ_e, drive − Γ_e u_op].
+  // The rows of u_s and f are those of the exact target (used only when fused_). Built with the
+  // target's map (fused_maps()) and at construction; the estimator's gains and model do not
+  // change afterwards (a gain estimator refuses update_model). No allocation.
+  void gain_maps() {
+    if (!gain_est_) return;
+    const Gain& g = static_cast<const Gain&>(*est_);
+    const Index n = n_, m = m_, p = p_, ne = n + nd_, pe = g.outputs(), nz = Gz_.cols();
+    const Index cy = ne, cr = cy + pe, cw = cr + p, cu = cw + nw_, c1 = cu + m;  // columns of s
+    const Matrix& M = g.filter_gain();
+    const Matrix& Ce = g.C();
+    // x̂[k|k] on s, the rows of the correction.
+    Xc_.setZero();
+    Xc_.leftCols(ne).noalias() = M.lazyProduct(Ce);
+    Xc_.leftCols(ne) = -Xc_.leftCols(ne);
+    Xc_.leftCols(ne).diagonal().array() += Scalar(1);
+    Xc_.middleCols(cy, pe) = M;
+    Xc_.col(c1).noalias() = M.lazyProduct(g.output_operating_point());
+    Xc_.col(c1) = -Xc_.col(c1);
+    Gc_.setZero();
+    Gc_.topRows(ne) = Xc_;
+    auto E = Gc_.middleRows(ne, pe);  // e = y − y_op − C_e x̂[k|k−1]
+    E.leftCols(ne) = -Ce;
+    E.middleCols(cy, pe).setIdentity();
+    E.col(c1) = -g.output_operating_point();
+    // [v[k]; 1] copied from s, for the prediction.
+    const Index np = Gp_.cols();
+    for (Index i = 0; i < nv_; ++i) Gc_(ne + pe + m + i, cw + i) = Scalar(1);
+    Gc_(np - 1, c1) = Scalar(1);
+    // G_p on [x̂[k|k]; e; u; v; 1].
+    const Matrix& Phi = g.Phi();
+    const Matrix& Gam = g.Gamma();
+    Gp_.leftCols(ne) = Phi;
+    Gp_.middleCols(ne, pe) = g.predictor_gain();
+    Gp_.middleCols(ne, pe).noalias() -= Phi.lazyProduct(M);
+    Gp_.middleCols(ne + pe, m + nv_) = Gam;
+    Gp_.col(np - 1) = g.drive();
+    Gp_.col(np - 1).noalias() -= Gam.lazyProduct(g.input_operating_point());
+    gain_ok_ = Gc_.topRows(np).allFinite() && Gp_.allFinite();
+    auto U = Gc_.middleRows(ne + pe, m);
+    auto F = Gc_.bottomRows(Gc_.rows() - np);
+    U.setZero();
+    F.setZero();
+    if (!fused_) return;
+    // u_s = t_0,u + T_r,u r + T_d,u d̂[k|k] + T_v,u v (v: the last block of w).
+    U.col(c1) = t0_.tail(m);
+    U.middleCols(cr, p) = T_r_.bottomRows(m);
+    if (nv_ > 0) U.middleCols(cw + nw_ - nv_, nv_) = T_v_.bottomRows(m);
+    if (nd_ > 0) U.noalias() += T_d_.bottomRows(m).lazyProduct(Xc_.middleRows(n, nd_));
+    // f = G_z,x̂ x̂[k|k] + G_z,w w + G_z,u u[k−1] + G_z,1 + G_r r (z's entries of u[k−2] are 0).
+    F.noalias() = Gz_.leftCols(ne).lazyProduct(Xc_);
+    F.middleCols(cr, p) += Gr_;
+    if (nw_ > 0) F.middleCols(cw, nw_) += Gz_.middleCols(ne, nw_);
+    F.middleCols(cu, m) += Gz_.middleCols(ne + nw_, m);
+    F.col(c1) += Gz_.col(nz - 1);
+    fused_ = U.allFinite() && F.allFinite();
   }
 
   // The target of a fused step, formed when first read: [x_s; u_s] from the exact map and the
@@ -1222,40 +1312,70 @@ class TrackingMpc {
           v_last_.segment(j * nv_, nv_) = v.segment(j * nv_, nv_);
       }
     }
-    est_status_ = est_->correct(y);
-    if (est_status_ != ObserverStatus::ok || !r_ok || !v_ok) return reject(QpStatus::invalid_input);
-    xhat_ = est_->estimate();
-    r_end_ = r.tail(p_);
-    // z = [x̂; d̂; w; u[k−1]; ·; 1] and the reference of the cost outputs.
-    const Index iw = n_ + nd_, iu = iw + nw_;
-    z_.head(n_ + nd_) = xhat_;
-    if (nv_ > 0) z_.segment(iw, nw_) = v_last_;
-    z_.segment(iu, m_) = ctrl_.previous_input();
-    if (fused_ && r.size() == p_) {
-      // u_s from the exact target's map (its last m rows): if it is within the input limits the
-      // target is the exact one and the step is one product (fused_maps()); x_s, y_s and the
-      // reference block are formed when read.
-      const Scalar* dp = xhat_.data() + n_;
-      const Scalar* vp = nv_ > 0 ? v_last_.data() + (v_last_.size() - nv_) : nullptr;
-      const Index ld = n_ + m_;
-      for (Index c = 0; c < m_; ++c) us_c_(c) = t0_(n_ + c);
-      detail::gemv<Scalar>(m_, p_, T_r_.data() + n_, ld, r_end_.data(), us_c_.data(), Scalar(1),
-                           true);
-      if (nd_ > 0)  // (no pointer arithmetic on an empty map)
-        detail::gemv<Scalar>(m_, nd_, T_d_.data() + n_, ld, dp, us_c_.data(), Scalar(1), true);
-      if (nv_ > 0)
-        detail::gemv<Scalar>(m_, nv_, T_v_.data() + n_, ld, vp, us_c_.data(), Scalar(1), true);
-      if (within_bounds(us_c_) && detail::all_finite(us_c_)) {
-        us_ = us_c_;  // (a pending target of the step before is superseded, not formed)
-        for (Index i = 0; i < p_; ++i) pend_(i) = r_end_(i);
-        for (Index i = 0; i < nd_; ++i) pend_(p_ + i) = dp[i];
-        for (Index i = 0; i < nv_; ++i) pend_(p_ + nd_ + i) = vp[i];
-        target_pending_ = true;
-        target_status_ = TargetStatus::reachable;
-        rz_len_ = q_;
-        const QpStatus s = ctrl_.step_fused(z_, r_end_.data(), Gz_, Gr_);
-        advance();
-        return s;
+    const Index ne = n_ + nd_, iw = ne, iu = iw + nw_;
+    if (gain_ok_ && r_ok && v_ok) {
+      // A gain estimator: its correction, u_s and (below) f from s in one product each.
+      Gain& g = static_cast<Gain&>(*est_);
+      est_status_ = g.check_output(y);
+      if (est_status_ != ObserverStatus::ok) return reject(QpStatus::invalid_input);
+      const Index pe = g.e_.size();
+      Scalar* s = s_.data();
+      const Scalar* up = ctrl_.previous_input().data();
+      for (Index i = 0; i < ne; ++i) s[i] = g.x_(i);
+      for (Index i = 0; i < pe; ++i) s[ne + i] = y(i);
+      for (Index i = 0; i < p_; ++i) s[ne + pe + i] = r_end_(i) = r(r.size() - p_ + i);
+      for (Index i = 0; i < nw_; ++i) s[ne + pe + p_ + i] = v_last_(i);
+      for (Index i = 0; i < m_; ++i) s[ne + pe + p_ + nw_ + i] = up[i];
+      detail::gemv<Scalar>(Gc_.rows(), Gc_.cols(), Gc_.data(), Gc_.rows(), s, o_.data(), Scalar(1),
+                           false);
+      // The estimator's state after correct(y): x̂[k|k], the innovation, "corrected".
+      for (Index i = 0; i < ne; ++i) g.x_(i) = xhat_(i) = z_(i) = o_(i);
+      for (Index i = 0; i < pe; ++i) g.e_(i) = o_(ne + i);
+      g.corrected_ = true;
+      corrected_ = true;
+      if (nv_ > 0) z_.segment(iw, nw_) = v_last_;
+      for (Index i = 0; i < m_; ++i) z_(iu + i) = up[i];
+      if (fused_ && r.size() == p_) {
+        for (Index c = 0; c < m_; ++c) us_c_(c) = o_(ne + pe + c);
+        if (within_bounds(us_c_) && detail::all_finite(us_c_)) {
+          hold_target(xhat_.data() + n_);
+          const QpStatus st = ctrl_.step_fused(z_, o_.data() + Gp_.cols());
+          advance();
+          return st;
+        }
+      }
+    } else {
+      est_status_ = gain_est_ ? static_cast<Gain&>(*est_).Gain::correct(y) : est_->correct(y);
+      if (est_status_ != ObserverStatus::ok || !r_ok || !v_ok)
+        return reject(QpStatus::invalid_input);
+      // z = [x̂; d̂; w; u[k−1]; ·; 1] and the reference of the cost outputs (loops: P1's vectors
+      // have 1–3 entries, and Eigen's dynamic assignments are out-of-line calls).
+      const Scalar* xe = est_->estimate().data();
+      const Scalar* up = ctrl_.previous_input().data();
+      for (Index i = 0; i < ne; ++i) xhat_(i) = z_(i) = xe[i];
+      if (nv_ > 0) z_.segment(iw, nw_) = v_last_;
+      for (Index i = 0; i < m_; ++i) z_(iu + i) = up[i];
+      for (Index i = 0; i < p_; ++i) r_end_(i) = r(r.size() - p_ + i);
+      if (fused_ && r.size() == p_) {
+        // u_s from the exact target's map (its last m rows): if it is within the input limits
+        // the target is the exact one and the step is one product (fused_maps()); x_s, y_s and
+        // the reference block are formed when read.
+        const Scalar* dp = xhat_.data() + n_;
+        const Scalar* vp = nv_ > 0 ? v_last_.data() + (v_last_.size() - nv_) : nullptr;
+        const Index ld = n_ + m_;
+        for (Index c = 0; c < m_; ++c) us_c_(c) = t0_(n_ + c);
+        detail::gemv<Scalar>(m_, p_, T_r_.data() + n_, ld, r_end_.data(), us_c_.data(), Scalar(1),
+                             true);
+        if (nd_ > 0)  // (no pointer arithmetic on an empty map)
+          detail::gemv<Scalar>(m_, nd_, T_d_.data() + n_, ld, dp, us_c_.data(), Scalar(1), true);
+        if (nv_ > 0)
+          detail::gemv<Scalar>(m_, nv_, T_v_.data() + n_, ld, vp, us_c_.data(), Scalar(1), true);
+        if (within_bounds(us_c_) && detail::all_finite(us_c_)) {
+          hold_target(dp);
+          const QpStatus st = ctrl_.step_fused(z_, r_end_.data(), Gz_, Gr_);
+          advance();
+          return st;
+        }
       }
     }
     compute_target();
@@ -1283,6 +1403,20 @@ class TrackingMpc {
     return s;
   }
 
+  // A fused step's target: u_s = us_c_ (within the limits), the inputs of x_s, y_s and the
+  // reference block (pend_ = [r; d̂; v]) kept for materialize_target(). d̂ at dp.
+  void hold_target(const Scalar* dp) {
+    for (Index c = 0; c < m_; ++c)  // (a pending target of the step before is superseded)
+      us_(c) = us_c_(c);
+    const Scalar* vp = nv_ > 0 ? v_last_.data() + (v_last_.size() - nv_) : nullptr;
+    for (Index i = 0; i < p_; ++i) pend_(i) = r_end_(i);
+    for (Index i = 0; i < nd_; ++i) pend_(p_ + i) = dp[i];
+    for (Index i = 0; i < nv_; ++i) pend_(p_ + nd_ + i) = vp[i];
+    target_pending_ = true;
+    target_status_ = TargetStatus::reachable;
+    rz_len_ = q_;
+  }
+
   // Fallback of the Controller (clipped to the hard limits), estimator advanced open loop.
   QpStatus reject(QpStatus why) {
     ctrl_.fallback(why);
@@ -1290,9 +1424,23 @@ class TrackingMpc {
     return why;
   }
   void advance() {
-    ue_.head(m_) = ctrl_.input();
+    const Scalar* u = ctrl_.input().data();
+    if (corrected_) {  // x̂[k+1|k] = G_p [x̂[k|k]; e; u; v; 1] (gain_maps()), as predict(u)
+      corrected_ = false;
+      Gain& g = static_cast<Gain&>(*est_);
+      Scalar* slot = o_.data() + (n_ + nd_ + g.e_.size());  // (u_s there is read already)
+      for (Index i = 0; i < m_; ++i) slot[i] = u[i];
+      detail::gemv<Scalar>(Gp_.rows(), Gp_.cols(), Gp_.data(), Gp_.rows(), o_.data(), g.x_.data(),
+                           Scalar(1), false);
+      g.corrected_ = false;
+      return;
+    }
+    for (Index i = 0; i < m_; ++i) ue_(i) = u[i];
     if (nv_ > 0) ue_.tail(nv_) = v_last_.head(nv_);
-    est_->predict(ue_);
+    if (gain_est_)
+      static_cast<Gain&>(*est_).Gain::predict(ue_);
+    else
+      est_->predict(ue_);
   }
 
   void compute_target() {
@@ -1392,6 +1540,15 @@ class TrackingMpc {
   Matrix Gz_, Gr_;
   Vector pend_, us_c_;
   bool fused_ = false;
+  // The estimator is a SteadyKalmanFilter or LuenbergerEstimator (exactly, not a class derived
+  // from one): the step calls their correct/predict directly, not through the vtable.
+  using Gain = detail::GainEstimator<Scalar>;
+  bool gain_est_ = false;
+  // gain_maps(): G_c, G_p, x̂[k|k] on s (X_c), the vectors s and o; gain_ok_: the maps of the
+  // correction and prediction are usable; corrected_: o holds this step's x̂[k|k], e, v, 1.
+  Matrix Gc_, Gp_, Xc_;
+  Vector s_, o_;
+  bool gain_ok_ = false, corrected_ = false;
   mutable bool target_pending_ = false;
   ObserverStatus est_status_ = ObserverStatus::ok;
   TargetStatus target_status_ = TargetStatus::reachable;

@@ -628,6 +628,7 @@ class TrackingMpc {
     s += bytes_of(rz_) + bytes_of(ue_) + bytes_of(xhat_) + bytes_of(rhs_eq_) + bytes_of(f_ls_);
     s += bytes_of(Gz_) + bytes_of(Gr_) + bytes_of(pend_) + bytes_of(us_c_);
     s += bytes_of(Gc_) + bytes_of(Gp_) + bytes_of(Xc_) + bytes_of(s_) + bytes_of(o_);
+    s += bytes_of(gp1_);
     return s;
   }
 
@@ -993,9 +994,13 @@ class TrackingMpc {
     us_c_ = Vector::Zero(m);
     if (gain_est_) {                                    // the maps of gain_maps()
       const Index nxe = n + nd_, pe = est_->outputs();  // the estimator's states, outputs
-      const Index ns = nxe + pe + p + nw_ + m + 1, np = nxe + pe + m + nv_ + 1;
-      Gc_ = Matrix::Zero(np + ctrl_.cons_.decision_size, ns);
+      const Index ns = nxe + pe + p + nw_ + m + 1, np = nxe + pe + m + nv_;
+      // f's rows join G_c when they cost no more than G_z z + G_r r: pe ≤ m (P1, P2; not P3,
+      // whose 12 outputs would add 9 columns to 90 rows).
+      gain_f_ = pe <= m;
+      Gc_ = Matrix::Zero(np + (gain_f_ ? ctrl_.cons_.decision_size : 0), ns);
       Gp_ = Matrix::Zero(nxe, np);
+      gp1_ = Vector::Zero(nxe);
       s_ = Vector::Zero(ns);
       s_(ns - 1) = 1;
       o_ = Vector::Zero(Gc_.rows());
@@ -1109,12 +1114,13 @@ class TrackingMpc {
   // D e, D = L − Φ_e M) composed with the target and f, so that the layer's step has two
   // products of its own instead of seven (issue 12's P1, where each product is a call that
   // costs more than its 1–9 multiplications). On s = [x̂[k|k−1]; y; r; w; u[k−1]; 1]:
-  //   o = [x̂[k|k]; e; u_s; v[k]; 1; f] = G_c s,
+  //   o = [x̂[k|k]; e; u_s; v[k]; f] = G_c s,
   //       x̂[k|k] = (I − M C_e) x̂[k|k−1] + M y − M y_op,
   //       u_s = t_0,u + T_r,u r + T_d,u d̂[k|k] + T_v,u v (v the last block of w),
-  //       f = fused_maps()' G_z z + G_r r with z's x̂ by its map;
-  //   x̂[k+1|k] = G_p [x̂[k|k]; e; u[k]; v[k]; 1] (u[k] written over u_s),
-  //       G_p = [Φ_e, D, Γ_e, drive − Γ_e u_op].
+  //       f = fused_maps()' G_z z + G_r r with z's x̂ by its map (if gain_f_; else that
+  //           product);
+  //   x̂[k+1|k] = G_p [x̂[k|k]; e; u[k]; v[k]] + g_1 (u[k] written over u_s),
+  //       G_p = [Φ_e, D, Γ_e], g_1 = drive − Γ_e u_op.
   // The rows of u_s and f are those of the exact target (used only when fused_). Built with the
   // target's map (fused_maps()) and at construction; the estimator's gains and model do not
   // change afterwards (a gain estimator refuses update_model). No allocation.
@@ -1142,7 +1148,6 @@ class TrackingMpc {
     // [v[k]; 1] copied from s, for the prediction.
     const Index np = Gp_.cols();
     for (Index i = 0; i < nv_; ++i) Gc_(ne + pe + m + i, cw + i) = Scalar(1);
-    Gc_(np - 1, c1) = Scalar(1);
     // G_p on [x̂[k|k]; e; u; v; 1].
     const Matrix& Phi = g.Phi();
     const Matrix& Gam = g.Gamma();
@@ -1150,9 +1155,9 @@ class TrackingMpc {
     Gp_.middleCols(ne, pe) = g.predictor_gain();
     Gp_.middleCols(ne, pe).noalias() -= Phi.lazyProduct(M);
     Gp_.middleCols(ne + pe, m + nv_) = Gam;
-    Gp_.col(np - 1) = g.drive();
-    Gp_.col(np - 1).noalias() -= Gam.lazyProduct(g.input_operating_point());
-    gain_ok_ = Gc_.topRows(np).allFinite() && Gp_.allFinite();
+    gp1_ = g.drive();
+    gp1_.noalias() -= Gam.lazyProduct(g.input_operating_point());
+    gain_ok_ = Gc_.topRows(np).allFinite() && Gp_.allFinite() && gp1_.allFinite();
     auto U = Gc_.middleRows(ne + pe, m);
     auto F = Gc_.bottomRows(Gc_.rows() - np);
     U.setZero();
@@ -1163,6 +1168,10 @@ class TrackingMpc {
     U.middleCols(cr, p) = T_r_.bottomRows(m);
     if (nv_ > 0) U.middleCols(cw + nw_ - nv_, nv_) = T_v_.bottomRows(m);
     if (nd_ > 0) U.noalias() += T_d_.bottomRows(m).lazyProduct(Xc_.middleRows(n, nd_));
+    if (!gain_f_) {
+      fused_ = U.allFinite();
+      return;
+    }
     // f = G_z,x̂ x̂[k|k] + G_z,w w + G_z,u u[k−1] + G_z,1 + G_r r (z's entries of u[k−2] are 0).
     F.noalias() = Gz_.leftCols(ne).lazyProduct(Xc_);
     F.middleCols(cr, p) += Gr_;
@@ -1339,7 +1348,8 @@ class TrackingMpc {
         for (Index c = 0; c < m_; ++c) us_c_(c) = o_(ne + pe + c);
         if (within_bounds(us_c_) && detail::all_finite(us_c_)) {
           hold_target(xhat_.data() + n_);
-          const QpStatus st = ctrl_.step_fused(z_, o_.data() + Gp_.cols());
+          const QpStatus st = gain_f_ ? ctrl_.step_fused(z_, o_.data() + Gp_.cols())
+                                      : ctrl_.step_fused(z_, r_end_.data(), Gz_, Gr_);
           advance();
           return st;
         }
@@ -1430,8 +1440,10 @@ class TrackingMpc {
       Gain& g = static_cast<Gain&>(*est_);
       Scalar* slot = o_.data() + (n_ + nd_ + g.e_.size());  // (u_s there is read already)
       for (Index i = 0; i < m_; ++i) slot[i] = u[i];
-      detail::gemv<Scalar>(Gp_.rows(), Gp_.cols(), Gp_.data(), Gp_.rows(), o_.data(), g.x_.data(),
-                           Scalar(1), false);
+      Scalar* x = g.x_.data();
+      for (Index i = 0; i < Gp_.rows(); ++i) x[i] = gp1_(i);
+      detail::gemv<Scalar>(Gp_.rows(), Gp_.cols(), Gp_.data(), Gp_.rows(), o_.data(), x, Scalar(1),
+                           true);
       g.corrected_ = false;
       return;
     }
@@ -1547,8 +1559,8 @@ class TrackingMpc {
   // gain_maps(): G_c, G_p, x̂[k|k] on s (X_c), the vectors s and o; gain_ok_: the maps of the
   // correction and prediction are usable; corrected_: o holds this step's x̂[k|k], e, v, 1.
   Matrix Gc_, Gp_, Xc_;
-  Vector s_, o_;
-  bool gain_ok_ = false, corrected_ = false;
+  Vector s_, o_, gp1_;
+  bool gain_ok_ = false, gain_f_ = false, corrected_ = false;
   mutable bool target_pending_ = false;
   ObserverStatus est_status_ = ObserverStatus::ok;
   TargetStatus target_status_ = TargetStatus::reachable;

@@ -233,8 +233,8 @@ double benchmark_sink = 0;  // keeps the accessors' reads
 // TrackingMpc: estimator correction, target calculation (linear map, and both target QPs when
 // the reference is unreachable or the steady input hits a limit), the Controller's step and the
 // estimator's time update, bad measurements, a measured-disturbance preview, an online limit
-// change and the target accessors after fused steps — every step allocation-free, for each
-// estimator.
+// change, the target accessors after fused steps and a deferred prediction made when the estimate
+// is read — every step allocation-free, for each estimator.
 TEST(NoAllocation, TrackingMpcStepWithEveryEstimator) {
   const Eigen::MatrixXd Phi = dmpc_test::random_dynamics(4, 0.9);
   const Eigen::MatrixXd Gamma = dmpc_test::random_matrix(4, 2), C = dmpc_test::random_matrix(2, 4);
@@ -286,6 +286,9 @@ TEST(NoAllocation, TrackingMpcStepWithEveryEstimator) {
           benchmark_sink += mpc.target_state().sum() + mpc.target_output().sum();
           benchmark_sink += mpc.cost_reference().sum();
         }
+        // A read of the estimate makes a deferred prediction (GainEstimator::settle): on some
+        // steps only, so that the next step composes it on the others.
+        if (k % 3 == 0) benchmark_sink += mpc.estimator().estimate().sum();
         xn.noalias() = Phi * x;
         xn.noalias() += Gamma * mpc.input();
         x.swap(xn);

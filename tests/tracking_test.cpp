@@ -411,6 +411,10 @@ TEST(TrackingMpc, StepRunsItsEstimatorsEquations) {
       d.time_varying_kalman(0.01 * MatrixXd::Identity(3, 3), MatrixXd::Identity(1, 1),
                             MatrixXd::Identity(3, 3));
     Tracking mpc(d);
+    // A second controller whose estimate is read only every ninth step: between reads its
+    // steps compose the deferred prediction with the next correction (gain_maps' G_q), which
+    // must give the same estimates and inputs as the steps whose estimate is read.
+    Tracking quiet(d);
     const auto est = mpc.estimator().clone();
     const Index ne = est->states();
     VectorXd x = VectorXd::Zero(2);
@@ -422,12 +426,20 @@ TEST(TrackingMpc, StepRunsItsEstimatorsEquations) {
       const VectorXd v = VectorXd::Constant(1, k >= 40 ? 0.3 : 0.0);
       VectorXd y = variant == 3 ? x : VectorXd(C * x + VectorXd::Constant(1, 0.05));
       if (k == 70) y(0) = nan;
-      if (variant == 3)
-        mpc.step_state(y, r);
-      else if (variant == 2)
-        mpc.step(y, r, v);
-      else
-        mpc.step(y, r);
+      for (Tracking* t : {&mpc, &quiet}) {
+        if (variant == 3)
+          t->step_state(y, r);
+        else if (variant == 2)
+          t->step(y, r, v);
+        else
+          t->step(y, r);
+      }
+      const double su = 1 + mpc.input().cwiseAbs().maxCoeff();
+      EXPECT_LE((quiet.input() - mpc.input()).cwiseAbs().maxCoeff(), 1e-12 * su)
+          << variant << " " << k;
+      EXPECT_LE((quiet.state_estimate() - mpc.state_estimate()).cwiseAbs().maxCoeff(),
+                1e-12 * (1 + mpc.state_estimate().cwiseAbs().maxCoeff()))
+          << variant << " " << k;
       // The clone: correct(y), then predict([u; v]) with the input the step applied.
       const bool corrected = est->correct(y) == dmpc::ObserverStatus::ok;
       EXPECT_EQ(corrected, k != 70) << variant << " " << k;
@@ -449,6 +461,16 @@ TEST(TrackingMpc, StepRunsItsEstimatorsEquations) {
       ASSERT_EQ(est->predict(ue), dmpc::ObserverStatus::ok);
       EXPECT_LE((mpc.estimator().estimate() - est->estimate()).cwiseAbs().maxCoeff(), 1e-12 * sx)
           << variant << " " << k;
+      if (k % 9 == 8) {  // x̂[k+1|k], the deferred prediction made when read
+        EXPECT_LE((quiet.estimator().estimate() - est->estimate()).cwiseAbs().maxCoeff(),
+                  1e-12 * sx)
+            << variant << " " << k;
+      }
+      if (k % 9 == 4) {  // a copy makes it too (and has it, not a deferred one)
+        const auto copy = quiet.estimator().clone();
+        EXPECT_LE((copy->estimate() - est->estimate()).cwiseAbs().maxCoeff(), 1e-12 * sx)
+            << variant << " " << k;
+      }
       EXPECT_GE(mpc.input()(0), -0.3 - 1e-15);
       EXPECT_LE(mpc.input()(0), 0.5 + 1e-15);
       x = Phi * x + Gamma * mpc.input() + (variant == 2 ? (Bv * v).eval() : VectorXd::Zero(2));

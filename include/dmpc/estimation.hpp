@@ -282,6 +282,7 @@ class GainEstimator : public ModelEstimatorCore<Scalar> {
  public:
   /// x̂ ← x̂ + M (y − y_op − C x̂): x̂[k|k]. Bad y: status, nothing changes.
   ObserverStatus correct(Eigen::Ref<const VectorX<Scalar>> y) override {
+    settle();
     const ObserverStatus s = this->check_output(y);
     if (s != ObserverStatus::ok) return s;
     this->innovate(y);
@@ -294,19 +295,16 @@ class GainEstimator : public ModelEstimatorCore<Scalar> {
   /// Without a correct() since the last predict() this is the open-loop prediction (a missed
   /// measurement). Bad u: status, nothing changes.
   ObserverStatus predict(Eigen::Ref<const VectorX<Scalar>> u) override {
+    settle();
     const ObserverStatus s = this->check_input(u);
     if (s != ObserverStatus::ok) return s;
-    this->propagate(u);
-    if (corrected_)
-      gemv<Scalar>(D_.rows(), D_.cols(), D_.data(), D_.rows(), this->e_.data(), this->next_.data(),
-                   Scalar(1), true);
-    this->x_.swap(this->next_);  // (same sizes: the storage is exchanged, nothing copied)
-    corrected_ = false;
+    time_update(u);
     return ObserverStatus::ok;
   }
   /// x̂ ← Φ x̂ + Γ (u − u_op) + drive + L (y − y_op − C x̂). Bad u or y: status, nothing changes.
   ObserverStatus update(Eigen::Ref<const VectorX<Scalar>> u,
                         Eigen::Ref<const VectorX<Scalar>> y) override {
+    settle();
     ObserverStatus s = this->check_input(u);
     if (s == ObserverStatus::ok) s = this->check_output(y);
     if (s != ObserverStatus::ok) return s;
@@ -317,6 +315,18 @@ class GainEstimator : public ModelEstimatorCore<Scalar> {
     this->x_.swap(this->next_);
     corrected_ = false;
     return ObserverStatus::ok;
+  }
+  /// \copydoc StateEstimator::estimate
+  const VectorX<Scalar>& estimate() const override {
+    settle();
+    return this->x_;
+  }
+  /// \copydoc StateEstimator::set_operating_point
+  void set_operating_point(Eigen::Ref<const VectorX<Scalar>> u_op,
+                           Eigen::Ref<const VectorX<Scalar>> y_op,
+                           Eigen::Ref<const VectorX<Scalar>> drive) override {
+    settle();  // a deferred prediction uses the operating point it was made with
+    ModelEstimatorCore<Scalar>::set_operating_point(u_op, y_op, drive);
   }
   const MatrixX<Scalar>& filter_gain() const { return M_; }     ///< M, n x p (correct)
   const MatrixX<Scalar>& predictor_gain() const { return L_; }  ///< L, n x p (update)
@@ -336,8 +346,53 @@ class GainEstimator : public ModelEstimatorCore<Scalar> {
     M_ = M;
     D_ = L - multiply(Phi, M);
     eig_ = general_eigenvalues<Scalar>(Phi - multiply(L, C));
+    pu_.setZero(Gamma.cols());
   }
-  void on_reset() override { corrected_ = false; }
+  // A copy is never deferred: the source's prediction is made first (see settle()).
+  GainEstimator(const GainEstimator& o)
+      : ModelEstimatorCore<Scalar>((o.settle(), o)),
+        M_(o.M_),
+        L_(o.L_),
+        D_(o.D_),
+        eig_(o.eig_),
+        pu_(o.pu_),
+        corrected_(o.corrected_) {}
+  GainEstimator& operator=(const GainEstimator& o) {
+    if (this != &o) {
+      o.settle();
+      ModelEstimatorCore<Scalar>::operator=(o);
+      M_ = o.M_;
+      L_ = o.L_;
+      D_ = o.D_;
+      eig_ = o.eig_;
+      pu_ = o.pu_;
+      corrected_ = o.corrected_;
+      deferred_ = false;
+    }
+    return *this;
+  }
+  void on_reset() override {
+    corrected_ = false;
+    deferred_ = false;
+  }
+  // x̂ ← Φ x̂ + Γ (u − u_op) + drive [+ D e after a correction]: predict() without its checks.
+  void time_update(const Eigen::Ref<const VectorX<Scalar>>& u) {
+    this->propagate(u);
+    if (corrected_)
+      gemv<Scalar>(D_.rows(), D_.cols(), D_.data(), D_.rows(), this->e_.data(), this->next_.data(),
+                   Scalar(1), true);
+    this->x_.swap(this->next_);  // (same sizes: the storage is exchanged, nothing copied)
+    corrected_ = false;
+  }
+  // A deferred prediction (deferred_: predict(pu_) is due) is made before anything reads or
+  // changes the estimate. Only an estimator that TrackingMpc owns (never a const object) is
+  // deferred — copies settle their source — so the const_cast modifies a non-const object.
+  void settle() const {
+    if (!deferred_) return;
+    GainEstimator& self = const_cast<GainEstimator&>(*this);
+    self.deferred_ = false;
+    self.time_update(pu_);
+  }
 
   // TrackingMpc composes the correction and prediction with its own maps (its gain_maps())
   // and sets the estimate, innovation and corrected_ as correct() / predict() would.
@@ -346,7 +401,12 @@ class GainEstimator : public ModelEstimatorCore<Scalar> {
 
   MatrixX<Scalar> M_, L_, D_;  // D = L − Φ M
   VectorX<std::complex<Scalar>> eig_;
-  bool corrected_ = false;
+  // TrackingMpc defers a prediction: with x̂ = x̂[k|k] and the innovation set (corrected_), it
+  // writes the input [u; v] (finite) to pu_ and sets deferred_; settle() makes the prediction
+  // when the estimate is next read or changed — or it is never made, when the next TrackingMpc
+  // step composes it with its correction (TrackingMpc::gain_maps()) and clears deferred_.
+  VectorX<Scalar> pu_;
+  bool corrected_ = false, deferred_ = false;
 };
 
 }  // namespace detail

@@ -627,8 +627,8 @@ class TrackingMpc {
     s += bytes_of(T_r_) + bytes_of(T_d_) + bytes_of(T_v_) + bytes_of(t0_) + bytes_of(z_);
     s += bytes_of(rz_) + bytes_of(ue_) + bytes_of(xhat_) + bytes_of(rhs_eq_) + bytes_of(f_ls_);
     s += bytes_of(Gz_) + bytes_of(Gr_) + bytes_of(pend_) + bytes_of(us_c_);
-    s += bytes_of(Gc_) + bytes_of(Gp_) + bytes_of(Xc_) + bytes_of(s_) + bytes_of(o_);
-    s += bytes_of(gp1_);
+    s += bytes_of(Gc_) + bytes_of(Gp_) + bytes_of(Gq_) + bytes_of(s_) + bytes_of(ob_[0]);
+    s += bytes_of(ob_[1]) + bytes_of(gp1_);
     return s;
   }
 
@@ -833,8 +833,7 @@ class TrackingMpc {
       gain_est_ = typeid(e) == typeid(SteadyKalmanFilter<Scalar>) ||
                   typeid(e) == typeid(LuenbergerEstimator<Scalar>);
     }
-    target_setup();
-    gain_maps();  // (again: target_setup() builds them only for an exact target)
+    target_setup();  // (and gain_maps())
     ue_ = Vector::Zero(m_ + nv_);
     z_ = Vector::Zero(pr.nz);
     z_(pr.nz - 1) = 1;
@@ -998,13 +997,21 @@ class TrackingMpc {
       // f's rows join G_c when they cost no more than G_z z + G_r r: pe ≤ m (P1, P2; not P3,
       // whose 12 outputs would add 9 columns to 90 rows).
       gain_f_ = pe <= m;
-      Gc_ = Matrix::Zero(np + (gain_f_ ? ctrl_.cons_.decision_size : 0), ns);
+      const Index rows = np + (gain_f_ ? ctrl_.cons_.decision_size : 0);
+      Gc_ = Matrix::Zero(rows, ns);
       Gp_ = Matrix::Zero(nxe, np);
       gp1_ = Vector::Zero(nxe);
       s_ = Vector::Zero(ns);
       s_(ns - 1) = 1;
-      o_ = Vector::Zero(Gc_.rows());
-      Xc_ = Matrix::Zero(nxe, ns);
+      // The next step's G_c composed with this step's prediction (G_q) when its pe + nv more
+      // columns cost no more than the prediction's product: P1 (8 × 1 against 3 × 5), P3 (39 ×
+      // 12 against 24 × 39); not P2 (60 × 2 against 6 × 10).
+      gain_q_ = rows * (pe + nv_) <= nxe * np;
+      const Index nq = gain_q_ ? np + pe + p + nw_ + 1 : 0;
+      if (gain_q_) Gq_ = Matrix::Zero(rows, nq);
+      ob_[0] = Vector::Zero(std::max(rows, nq));
+      ob_[1] = Vector::Zero(std::max(rows, nq));
+      oi_ = 0;
     }
     detail::require(target_weights(), "TrackingMpc: target calculation: internal error");
   }
@@ -1049,7 +1056,10 @@ class TrackingMpc {
     f_ls0_.head(n) = -d_ls * x_op_;
     f_ls0_.tail(m) = d_ls * f_eq_.tail(m);
     if (!target_eq_.update_hessian(H_eq_) || !target_ls_.update_hessian(H_ls_)) return false;
-    if (!exact_) return true;
+    if (!exact_) {
+      gain_maps();  // (without the target's rows: fused_ is false)
+      return true;
+    }
     K_ws_.setZero();
     K_ws_.topLeftCorner(nv, nv) = H_eq_;
     K_ws_.topRightCorner(nv, ne) = E_.transpose();
@@ -1111,7 +1121,7 @@ class TrackingMpc {
 
   // A gain estimator's correction and prediction (SteadyKalmanFilter, LuenbergerEstimator:
   // x̂[k|k] = x̂ + M e, e = y − y_op − C_e x̂; x̂[k+1|k] = Φ_e x̂[k|k] + Γ_e (u − u_op) + drive +
-  // D e, D = L − Φ_e M) composed with the target and f, so that the layer's step has two
+  // D e, D = L − Φ_e M) composed with the target and f, so that the layer's step has one or two
   // products of its own instead of seven (issue 12's P1, where each product is a call that
   // costs more than its 1–9 multiplications). On s = [x̂[k|k−1]; y; r; w; u[k−1]; 1]:
   //   o = [x̂[k|k]; e; u_s; v[k]; f] = G_c s,
@@ -1119,66 +1129,88 @@ class TrackingMpc {
   //       u_s = t_0,u + T_r,u r + T_d,u d̂[k|k] + T_v,u v (v the last block of w),
   //       f = fused_maps()' G_z z + G_r r with z's x̂ by its map (if gain_f_; else that
   //           product);
-  //   x̂[k+1|k] = G_p [x̂[k|k]; e; u[k]; v[k]] + g_1 (u[k] written over u_s),
+  //   x̂[k+1|k] = G_p q + g_1, q = [x̂[k|k]; e; u[k]; v[k]] (u[k] written over u_s),
   //       G_p = [Φ_e, D, Γ_e], g_1 = drive − Γ_e u_op.
+  // With gain_q_ the prediction is not made by the step: the estimator defers it
+  // (GainEstimator::pu_, deferred_) and the next step, if nothing read the estimate in between,
+  // composes it with its correction: o = G_q [q[k−1]; y; r; w; 1], G_q = [G_c,x̂ G_p (+ G_c,u on
+  // u[k−1], which is also z's u[k−1]), G_c,y, G_c,r, G_c,w, G_c,1 + G_c,x̂ g_1].
   // The rows of u_s and f are those of the exact target (used only when fused_). Built with the
   // target's map (fused_maps()) and at construction; the estimator's gains and model do not
   // change afterwards (a gain estimator refuses update_model). No allocation.
   void gain_maps() {
     if (!gain_est_) return;
     const Gain& g = static_cast<const Gain&>(*est_);
-    const Index n = n_, m = m_, p = p_, ne = n + nd_, pe = g.outputs(), nz = Gz_.cols();
-    const Index cy = ne, cr = cy + pe, cw = cr + p, cu = cw + nw_, c1 = cu + m;  // columns of s
+    const Index ne = n_ + nd_, pe = g.outputs(), np = Gp_.cols();
+    const Index cy = ne, cr = cy + pe, cw = cr + p_, cu = cw + nw_, c1 = cu + m_;  // columns of s
     const Matrix& M = g.filter_gain();
     const Matrix& Ce = g.C();
-    // x̂[k|k] on s, the rows of the correction.
-    Xc_.setZero();
-    Xc_.leftCols(ne).noalias() = M.lazyProduct(Ce);
-    Xc_.leftCols(ne) = -Xc_.leftCols(ne);
-    Xc_.leftCols(ne).diagonal().array() += Scalar(1);
-    Xc_.middleCols(cy, pe) = M;
-    Xc_.col(c1).noalias() = M.lazyProduct(g.output_operating_point());
-    Xc_.col(c1) = -Xc_.col(c1);
     Gc_.setZero();
-    Gc_.topRows(ne) = Xc_;
+    // x̂[k|k] on s, the rows of the correction.
+    auto X = Gc_.topRows(ne);
+    X.leftCols(ne).noalias() = M.lazyProduct(Ce);
+    X.leftCols(ne) = -X.leftCols(ne);
+    X.leftCols(ne).diagonal().array() += Scalar(1);
+    X.middleCols(cy, pe) = M;
+    X.col(c1).noalias() = M.lazyProduct(g.output_operating_point());
+    X.col(c1) = -X.col(c1);
     auto E = Gc_.middleRows(ne, pe);  // e = y − y_op − C_e x̂[k|k−1]
     E.leftCols(ne) = -Ce;
     E.middleCols(cy, pe).setIdentity();
     E.col(c1) = -g.output_operating_point();
     // [v[k]; 1] copied from s, for the prediction.
-    const Index np = Gp_.cols();
-    for (Index i = 0; i < nv_; ++i) Gc_(ne + pe + m + i, cw + i) = Scalar(1);
+    for (Index i = 0; i < nv_; ++i) Gc_(ne + pe + m_ + i, cw + i) = Scalar(1);
     // G_p on [x̂[k|k]; e; u; v; 1].
     const Matrix& Phi = g.Phi();
     const Matrix& Gam = g.Gamma();
     Gp_.leftCols(ne) = Phi;
     Gp_.middleCols(ne, pe) = g.predictor_gain();
     Gp_.middleCols(ne, pe).noalias() -= Phi.lazyProduct(M);
-    Gp_.middleCols(ne + pe, m + nv_) = Gam;
+    Gp_.middleCols(ne + pe, m_ + nv_) = Gam;
     gp1_ = g.drive();
     gp1_.noalias() -= Gam.lazyProduct(g.input_operating_point());
     gain_ok_ = Gc_.topRows(np).allFinite() && Gp_.allFinite() && gp1_.allFinite();
-    auto U = Gc_.middleRows(ne + pe, m);
+    target_rows(cr, cw, cu, c1);
+    if (!gain_q_) return;
+    // G_q on [q[k−1]; y; r; w; 1]: G_c with x̂[k|k−1] = G_p q[k−1] + g_1.
+    const auto Gx = Gc_.leftCols(ne);
+    const Index nt = pe + p_ + nw_;  // y, r, w
+    Gq_.leftCols(np).noalias() = Gx.lazyProduct(Gp_);
+    Gq_.middleCols(ne + pe, m_) += Gc_.middleCols(cu, m_);
+    Gq_.middleCols(np, nt) = Gc_.middleCols(cy, nt);
+    Gq_.col(np + nt) = Gc_.col(c1);
+    Gq_.col(np + nt).noalias() += Gx.lazyProduct(gp1_);
+    gain_ok_ = gain_ok_ && Gq_.allFinite();
+  }
+  // gain_maps(): the rows of u_s and f in G_c (zero unless fused_; fused_ cleared if they are
+  // not finite). cr, cw, cu, c1: the columns of r, w, u[k−1] and 1 in s.
+  void target_rows(Index cr, Index cw, Index cu, Index c1) {
+    const Index ne = n_ + nd_, np = Gp_.cols(), pe = np - ne - m_ - nv_;
+    const auto X = Gc_.topRows(ne);
+    auto U = Gc_.middleRows(ne + pe, m_);
     auto F = Gc_.bottomRows(Gc_.rows() - np);
-    U.setZero();
-    F.setZero();
     if (!fused_) return;
     // u_s = t_0,u + T_r,u r + T_d,u d̂[k|k] + T_v,u v (v: the last block of w).
-    U.col(c1) = t0_.tail(m);
-    U.middleCols(cr, p) = T_r_.bottomRows(m);
-    if (nv_ > 0) U.middleCols(cw + nw_ - nv_, nv_) = T_v_.bottomRows(m);
-    if (nd_ > 0) U.noalias() += T_d_.bottomRows(m).lazyProduct(Xc_.middleRows(n, nd_));
+    U.col(c1) = t0_.tail(m_);
+    U.middleCols(cr, p_) = T_r_.bottomRows(m_);
+    if (nv_ > 0) U.middleCols(cw + nw_ - nv_, nv_) = T_v_.bottomRows(m_);
+    if (nd_ > 0) U.noalias() += T_d_.bottomRows(m_).lazyProduct(X.middleRows(n_, nd_));
     if (!gain_f_) {
       fused_ = U.allFinite();
+      if (!fused_) U.setZero();
       return;
     }
     // f = G_z,x̂ x̂[k|k] + G_z,w w + G_z,u u[k−1] + G_z,1 + G_r r (z's entries of u[k−2] are 0).
-    F.noalias() = Gz_.leftCols(ne).lazyProduct(Xc_);
-    F.middleCols(cr, p) += Gr_;
+    F.noalias() = Gz_.leftCols(ne).lazyProduct(X);
+    F.middleCols(cr, p_) += Gr_;
     if (nw_ > 0) F.middleCols(cw, nw_) += Gz_.middleCols(ne, nw_);
-    F.middleCols(cu, m) += Gz_.middleCols(ne + nw_, m);
-    F.col(c1) += Gz_.col(nz - 1);
+    F.middleCols(cu, m_) += Gz_.middleCols(ne + nw_, m_);
+    F.col(c1) += Gz_.col(Gz_.cols() - 1);
     fused_ = U.allFinite() && F.allFinite();
+    if (!fused_) {
+      U.setZero();
+      F.setZero();
+    }
   }
 
   // The target of a fused step, formed when first read: [x_s; u_s] from the exact map and the
@@ -1328,27 +1360,46 @@ class TrackingMpc {
       est_status_ = g.check_output(y);
       if (est_status_ != ObserverStatus::ok) return reject(QpStatus::invalid_input);
       const Index pe = g.e_.size();
-      Scalar* s = s_.data();
       const Scalar* up = ctrl_.previous_input().data();
-      for (Index i = 0; i < ne; ++i) s[i] = g.x_(i);
-      for (Index i = 0; i < pe; ++i) s[ne + i] = y(i);
-      for (Index i = 0; i < p_; ++i) s[ne + pe + i] = r_end_(i) = r(r.size() - p_ + i);
-      for (Index i = 0; i < nw_; ++i) s[ne + pe + p_ + i] = v_last_(i);
-      for (Index i = 0; i < m_; ++i) s[ne + pe + p_ + nw_ + i] = up[i];
-      detail::gemv<Scalar>(Gc_.rows(), Gc_.cols(), Gc_.data(), Gc_.rows(), s, o_.data(), Scalar(1),
-                           false);
+      // The last step's prediction deferred (gain_q_), its u[k−1] the Controller's: composed.
+      bool composed = g.deferred_;
+      for (Index i = 0; i < m_ && composed; ++i) composed = g.pu_(i) == up[i];
+      // o: this step's products, into the buffer the last step's did not use.
+      Scalar* o = ob_[1 - oi_].data();
+      if (composed) {  // s_q = [x̂[k−1|k−1]; e[k−1]; u[k−1]; v[k−1]; y; r; w; 1]
+        // The last step's o holds q[k−1] (its u[k−1] written by advance()): y, r, w, 1 after it.
+        Scalar* s = ob_[oi_].data() + Gp_.cols();
+        for (Index i = 0; i < pe; ++i) s[i] = y(i);
+        for (Index i = 0; i < p_; ++i) s[pe + i] = r_end_(i) = r(r.size() - p_ + i);
+        for (Index i = 0; i < nw_; ++i) s[pe + p_ + i] = v_last_(i);
+        s[pe + p_ + nw_] = Scalar(1);
+        g.deferred_ = false;  // (its x̂[k|k−1] is never formed: x̂[k|k] replaces x̂[k−1|k−1])
+        detail::gemv<Scalar>(Gq_.rows(), Gq_.cols(), Gq_.data(), Gq_.rows(), ob_[oi_].data(), o,
+                             Scalar(1), false);
+      } else {  // s = [x̂[k|k−1]; y; r; w; u[k−1]; 1]
+        g.settle();
+        Scalar* s = s_.data();
+        for (Index i = 0; i < ne; ++i) s[i] = g.x_(i);
+        for (Index i = 0; i < pe; ++i) s[ne + i] = y(i);
+        for (Index i = 0; i < p_; ++i) s[ne + pe + i] = r_end_(i) = r(r.size() - p_ + i);
+        for (Index i = 0; i < nw_; ++i) s[ne + pe + p_ + i] = v_last_(i);
+        for (Index i = 0; i < m_; ++i) s[ne + pe + p_ + nw_ + i] = up[i];
+        detail::gemv<Scalar>(Gc_.rows(), Gc_.cols(), Gc_.data(), Gc_.rows(), s, o, Scalar(1),
+                             false);
+      }
+      oi_ = 1 - oi_;
       // The estimator's state after correct(y): x̂[k|k], the innovation, "corrected".
-      for (Index i = 0; i < ne; ++i) g.x_(i) = xhat_(i) = z_(i) = o_(i);
-      for (Index i = 0; i < pe; ++i) g.e_(i) = o_(ne + i);
+      for (Index i = 0; i < ne; ++i) g.x_(i) = xhat_(i) = z_(i) = o[i];
+      for (Index i = 0; i < pe; ++i) g.e_(i) = o[ne + i];
       g.corrected_ = true;
       corrected_ = true;
       if (nv_ > 0) z_.segment(iw, nw_) = v_last_;
       for (Index i = 0; i < m_; ++i) z_(iu + i) = up[i];
       if (fused_ && r.size() == p_) {
-        for (Index c = 0; c < m_; ++c) us_c_(c) = o_(ne + pe + c);
+        for (Index c = 0; c < m_; ++c) us_c_(c) = o[ne + pe + c];
         if (within_bounds(us_c_) && detail::all_finite(us_c_)) {
           hold_target(xhat_.data() + n_);
-          const QpStatus st = gain_f_ ? ctrl_.step_fused(z_, o_.data() + Gp_.cols())
+          const QpStatus st = gain_f_ ? ctrl_.step_fused(z_, o + Gp_.cols())
                                       : ctrl_.step_fused(z_, r_end_.data(), Gz_, Gr_);
           advance();
           return st;
@@ -1435,15 +1486,24 @@ class TrackingMpc {
   }
   void advance() {
     const Scalar* u = ctrl_.input().data();
+    if (corrected_ && gain_q_) {  // predict([u; v]) deferred: see gain_maps()
+      corrected_ = false;
+      Gain& g = static_cast<Gain&>(*est_);
+      Scalar* slot = ob_[oi_].data() + (n_ + nd_ + g.e_.size());  // q's u (u_s is read already)
+      for (Index i = 0; i < m_; ++i) slot[i] = g.pu_(i) = u[i];
+      for (Index i = 0; i < nv_; ++i) g.pu_(m_ + i) = v_last_(i);
+      g.deferred_ = true;
+      return;
+    }
     if (corrected_) {  // x̂[k+1|k] = G_p [x̂[k|k]; e; u; v; 1] (gain_maps()), as predict(u)
       corrected_ = false;
       Gain& g = static_cast<Gain&>(*est_);
-      Scalar* slot = o_.data() + (n_ + nd_ + g.e_.size());  // (u_s there is read already)
+      Scalar* slot = ob_[oi_].data() + (n_ + nd_ + g.e_.size());  // (u_s is read already)
       for (Index i = 0; i < m_; ++i) slot[i] = u[i];
       Scalar* x = g.x_.data();
       for (Index i = 0; i < Gp_.rows(); ++i) x[i] = gp1_(i);
-      detail::gemv<Scalar>(Gp_.rows(), Gp_.cols(), Gp_.data(), Gp_.rows(), o_.data(), x, Scalar(1),
-                           true);
+      detail::gemv<Scalar>(Gp_.rows(), Gp_.cols(), Gp_.data(), Gp_.rows(), ob_[oi_].data(), x,
+                           Scalar(1), true);
       g.corrected_ = false;
       return;
     }
@@ -1556,11 +1616,16 @@ class TrackingMpc {
   // from one): the step calls their correct/predict directly, not through the vtable.
   using Gain = detail::GainEstimator<Scalar>;
   bool gain_est_ = false;
-  // gain_maps(): G_c, G_p, x̂[k|k] on s (X_c), the vectors s and o; gain_ok_: the maps of the
-  // correction and prediction are usable; corrected_: o holds this step's x̂[k|k], e, v, 1.
-  Matrix Gc_, Gp_, Xc_;
-  Vector s_, o_, gp1_;
-  bool gain_ok_ = false, gain_f_ = false, corrected_ = false;
+  // gain_maps(): G_c, G_p, G_q, G_c's vector s; gain_ok_: the maps of the correction and
+  // prediction are usable; gain_f_: f's rows are in G_c; gain_q_: the prediction is deferred and
+  // composed (G_q); corrected_: o holds this step's x̂[k|k], e, v. o is ob_[oi_], the last
+  // step's products; the next step writes the other buffer, and G_q reads this one: o's first
+  // rows [x̂[k|k]; e; u_s; v[k]] are the start of G_q's vector once u[k] replaces u_s.
+  Matrix Gc_, Gp_, Gq_;
+  Vector s_, gp1_;
+  Vector ob_[2];
+  int oi_ = 0;
+  bool gain_ok_ = false, gain_f_ = false, gain_q_ = false, corrected_ = false;
   mutable bool target_pending_ = false;
   ObserverStatus est_status_ = ObserverStatus::ok;
   TargetStatus target_status_ = TargetStatus::reachable;

@@ -1396,9 +1396,9 @@ class TrackingMpc {
       if (nv_ > 0) z_.segment(iw, nw_) = v_last_;
       for (Index i = 0; i < m_; ++i) z_(iu + i) = up[i];
       if (fused_ && r.size() == p_) {
-        for (Index c = 0; c < m_; ++c) us_c_(c) = o[ne + pe + c];
-        if (within_bounds(us_c_) && detail::all_finite(us_c_)) {
-          hold_target(xhat_.data() + n_);
+        const Eigen::Map<const Vector> us(o + ne + pe, m_);
+        if (within_bounds(us) && detail::all_finite(us)) {
+          hold_target(us.data(), xhat_.data() + n_);
           const QpStatus st = gain_f_ ? ctrl_.step_fused(z_, o + Gp_.cols())
                                       : ctrl_.step_fused(z_, r_end_.data(), Gz_, Gr_);
           advance();
@@ -1432,7 +1432,7 @@ class TrackingMpc {
         if (nv_ > 0)
           detail::gemv<Scalar>(m_, nv_, T_v_.data() + n_, ld, vp, us_c_.data(), Scalar(1), true);
         if (within_bounds(us_c_) && detail::all_finite(us_c_)) {
-          hold_target(dp);
+          hold_target(us_c_.data(), dp);
           const QpStatus st = ctrl_.step_fused(z_, r_end_.data(), Gz_, Gr_);
           advance();
           return st;
@@ -1464,11 +1464,13 @@ class TrackingMpc {
     return s;
   }
 
-  // A fused step's target: u_s = us_c_ (within the limits), the inputs of x_s, y_s and the
-  // reference block (pend_ = [r; d̂; v]) kept for materialize_target(). d̂ at dp.
-  void hold_target(const Scalar* dp) {
+  // A fused step's target: u_s at us (within the limits), the inputs of x_s, y_s and the
+  // reference block (pend_ = [r; d̂; v]) kept for materialize_target(). d̂ at dp. (This,
+  // advance() and within_bounds() are inlined: once per step, and at P1's sizes a call costs as
+  // much as their loops.)
+  EIGEN_ALWAYS_INLINE void hold_target(const Scalar* us, const Scalar* dp) {
     for (Index c = 0; c < m_; ++c)  // (a pending target of the step before is superseded)
-      us_(c) = us_c_(c);
+      us_(c) = us[c];
     const Scalar* vp = nv_ > 0 ? v_last_.data() + (v_last_.size() - nv_) : nullptr;
     for (Index i = 0; i < p_; ++i) pend_(i) = r_end_(i);
     for (Index i = 0; i < nd_; ++i) pend_(p_ + i) = dp[i];
@@ -1484,7 +1486,7 @@ class TrackingMpc {
     advance();
     return why;
   }
-  void advance() {
+  EIGEN_ALWAYS_INLINE void advance() {
     const Scalar* u = ctrl_.input().data();
     if (corrected_ && gain_q_) {  // predict([u; v]) deferred: see gain_maps()
       corrected_ = false;
@@ -1581,7 +1583,7 @@ class TrackingMpc {
   }
 
   template <typename D>
-  bool within_bounds(const Eigen::MatrixBase<D>& u) const {
+  EIGEN_ALWAYS_INLINE bool within_bounds(const Eigen::MatrixBase<D>& u) const {
     for (Index c = 0; c < m_; ++c)
       if (!(u(c) <= b_bounds_(c)) || !(-u(c) <= b_bounds_(m_ + c))) return false;
     return true;

@@ -121,23 +121,12 @@ inline void gemv(Index rows, Index cols, const Scalar* A, Index lda, const Scala
     return;
   }
   // Plain loops (Eigen's GEMV set-up costs more than the work), the sums in registers (updating
-  // y column by column waits on each store), eight or four rows at a time: one row's sum is a
-  // chain of dependent additions, and four independent chains (one vector register, A's columns
-  // being contiguous) take the time of one; eight (two registers) share each x_j's load and
-  // the loop's control. Per row the same operations in the same order, y_i += a_ij (alpha x_j)
-  // over j (then two rows, then one); whether the compiler fuses a multiply and its add (one
-  // rounding instead of two) may differ between the blocks, so rows agree to rounding.
+  // y column by column waits on each store), four rows at a time: one row's sum is a chain of
+  // dependent additions, and four independent chains (one vector register, A's columns being
+  // contiguous) take the time of one. Per row the same operations in the same order as
+  // y_i += a_ij (alpha x_j) over j, so the result does not depend on the blocking. (Then two
+  // rows, then one.)
   Index i = 0;
-  for (; i + 8 <= rows; i += 8) {
-    Scalar s[8];
-    for (int r = 0; r < 8; ++r) s[r] = add ? y[i + r] : Scalar(0);
-    for (Index j = 0; j < cols; ++j) {
-      const Scalar* a = A + i + j * lda;
-      const Scalar xj = alpha * x[j];
-      for (int r = 0; r < 8; ++r) s[r] += a[r] * xj;
-    }
-    for (int r = 0; r < 8; ++r) y[i + r] = s[r];
-  }
   for (; i + 4 <= rows; i += 4) {
     Scalar s0 = add ? y[i] : Scalar(0), s1 = add ? y[i + 1] : Scalar(0);
     Scalar s2 = add ? y[i + 2] : Scalar(0), s3 = add ? y[i + 3] : Scalar(0);

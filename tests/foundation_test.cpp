@@ -7,6 +7,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/QR>
 #include <algorithm>
+#include <cmath>
 #include <complex>
 #include <limits>
 #include <unsupported/Eigen/MatrixFunctions>
@@ -417,6 +418,32 @@ TEST(Linalg, CholeskySolvesAndProductMatchEigen) {
         EXPECT_LT(rel_diff(y0, yref), 1e-14) << rows << " " << alpha << " " << add;
         EXPECT_LT(rel_diff(z0, zref), 1e-14) << rows << " " << alpha << " " << add;
       }
+}
+
+// gemv8 (TrackingMpc's products): y = A x against Eigen's product on every row count 1–20 (the
+// eight-row blocks, the remainders through gemv, and beyond 64 entries Eigen's GEMV), with a
+// leading dimension larger than the rows (a block of a bigger matrix), and against gemv row by
+// row (the same operations in the same order: equal up to where a build fuses multiply-adds).
+TEST(Linalg, Gemv8MatchesEigenAndGemv) {
+  const MatrixXd P = random_matrix(25, 12);
+  for (Eigen::Index rows = 1; rows <= 20; ++rows)
+    for (Eigen::Index cols = 1; cols <= 12; cols += 1 + cols / 4) {
+      const auto A = P.block(2, 1, rows, cols);  // lda = 25
+      const VectorXd x = random_matrix(cols, 1);
+      const VectorXd yref = MatrixXd(A) * x;
+      VectorXd y = VectorXd::Constant(rows, std::nan("")), yg(rows);
+      dmpc::detail::gemv8(rows, cols, A.data(), P.rows(), x.data(), y.data());
+      dmpc::detail::gemv(rows, cols, A.data(), P.rows(), x.data(), yg.data(), 1.0, false);
+      EXPECT_LT(rel_diff(y, yref), 1e-14) << rows << " × " << cols;
+      const double scale = (A.cwiseAbs() * x.cwiseAbs()).maxCoeff();
+      EXPECT_LE((y - yg).cwiseAbs().maxCoeff(), 8 * cols * 2.3e-16 * scale)
+          << rows << " × " << cols;
+    }
+  Eigen::MatrixXf Af = P.cast<float>();
+  const Eigen::VectorXf xf = Af.col(0).head(12);
+  Eigen::VectorXf yf(9);
+  dmpc::detail::gemv8(9, 5, Af.data(), 25, xf.data(), yf.data());
+  EXPECT_LT((yf - Af.topLeftCorner(9, 5) * xf.head(5)).cwiseAbs().maxCoeff(), 1e-5f);
 }
 
 // The loops that replace Eigen's allFinite(), cwiseAbs().maxCoeff() and row().norm() in the

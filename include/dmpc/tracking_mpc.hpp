@@ -1374,8 +1374,7 @@ class TrackingMpc {
         for (Index i = 0; i < nw_; ++i) s[pe + p_ + i] = v_last_(i);
         s[pe + p_ + nw_] = Scalar(1);
         g.deferred_ = false;  // (its x̂[k|k−1] is never formed: x̂[k|k] replaces x̂[k−1|k−1])
-        detail::gemv<Scalar>(Gq_.rows(), Gq_.cols(), Gq_.data(), Gq_.rows(), ob_[oi_].data(), o,
-                             Scalar(1), false);
+        detail::gemv8<Scalar>(Gq_.rows(), Gq_.cols(), Gq_.data(), Gq_.rows(), ob_[oi_].data(), o);
       } else {  // s = [x̂[k|k−1]; y; r; w; u[k−1]; 1]
         g.settle();
         Scalar* s = s_.data();
@@ -1384,8 +1383,7 @@ class TrackingMpc {
         for (Index i = 0; i < p_; ++i) s[ne + pe + i] = r_end_(i) = r(r.size() - p_ + i);
         for (Index i = 0; i < nw_; ++i) s[ne + pe + p_ + i] = v_last_(i);
         for (Index i = 0; i < m_; ++i) s[ne + pe + p_ + nw_ + i] = up[i];
-        detail::gemv<Scalar>(Gc_.rows(), Gc_.cols(), Gc_.data(), Gc_.rows(), s, o, Scalar(1),
-                             false);
+        detail::gemv8<Scalar>(Gc_.rows(), Gc_.cols(), Gc_.data(), Gc_.rows(), s, o);
       }
       oi_ = 1 - oi_;
       // The estimator's state after correct(y): x̂[k|k], the innovation, "corrected".

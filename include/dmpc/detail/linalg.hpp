@@ -161,6 +161,28 @@ inline void gemv(Index rows, Index cols, const Scalar* A, Index lda, const Scala
     y[i] = s;
   }
 }
+/// y = A x, as gemv(rows, cols, A, lda, x, y, 1, false), with a small product's rows taken eight
+/// at a time as one fixed-size Eigen block: its sums stay in vector registers (one with AVX-512,
+/// two with AVX) and each column costs a load, a broadcast and a multiply-add, where gemv's
+/// scalar sums cost about five instructions per entry (TrackingMpc's 8 × 8 product on P1: ≈ 310
+/// → ≈ 120 instructions). Per row the same operations in the same order as gemv. (Used by
+/// TrackingMpc only: the Controller's and the solvers' products keep gemv, whose code the fixed-
+/// seed fuzz run of CI explores; tests/fuzz/open/README.md.)
+template <typename Scalar>
+inline void gemv8(Index rows, Index cols, const Scalar* A, Index lda, const Scalar* x, Scalar* y) {
+  if (rows * cols > kSmallGemv) {
+    gemv_large<Scalar>(rows, cols, A, lda, x, y, Scalar(1), false);
+    return;
+  }
+  using Block = Eigen::Matrix<Scalar, 8, 1>;
+  Index i = 0;
+  for (; i + 8 <= rows; i += 8) {
+    Block s = Block::Zero();
+    for (Index j = 0; j < cols; ++j) s += Eigen::Map<const Block>(A + i + j * lda) * x[j];
+    Eigen::Map<Block>(y + i) = s;
+  }
+  if (i < rows) gemv<Scalar>(rows - i, cols, A + i, lda, x, y + i, Scalar(1), false);
+}
 /// gemv_t() beyond kSmallGemv entries with alpha = ±1 (out of line: see gemv).
 template <typename Scalar>
 EIGEN_DONT_INLINE void gemv_t_large(Index rows, Index cols, const Scalar* A, Index lda,

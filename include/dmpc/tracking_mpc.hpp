@@ -1213,6 +1213,25 @@ class TrackingMpc {
     }
   }
 
+  // [x_s; u_s] = t_0 + T_r r + T_d d̂ + T_v v into v_: the exact target's map (target_weights();
+  // the fused steps evaluate only its u_s rows, as the m rows of these products or G's).
+  void exact_target(const Scalar* rp, const Scalar* dp, const Scalar* vp) const {
+    v_ = t0_;
+    mv(T_r_, rp, v_.data(), Scalar(1));
+    mv(T_d_, dp, v_.data(), Scalar(1));
+    if (nv_ > 0) mv(T_v_, vp, v_.data(), Scalar(1));
+  }
+  // Block j of the reference of the cost outputs, [r_j; u_s; 0; x_s] (x_s where the design
+  // weighs the state target).
+  template <typename D>
+  void put_reference_block(Index j, const Eigen::MatrixBase<D>& rj) const {
+    auto blk = rz_.segment(j * q_, q_);
+    blk.head(p_) = rj;
+    blk.segment(p_, m_) = us_;
+    blk.segment(p_ + m_, m_).setZero();
+    if (q_ > p_ + 2 * m_) blk.tail(n_) = xs_;
+  }
+
   // The target of a fused step, formed when first read: [x_s; u_s] from the exact map and the
   // inputs the step used (pend_ = [r; d̂; v]), y_s and the reference block. u_s is the one the
   // step computed (its bounds were tested on it).
@@ -1222,19 +1241,12 @@ class TrackingMpc {
     const Scalar* rp = pend_.data();
     const Scalar* dp = rp + p_;
     const Scalar* vp = dp + nd_;
-    v_ = t0_;
-    mv(T_r_, rp, v_.data(), Scalar(1));
-    mv(T_d_, dp, v_.data(), Scalar(1));
-    if (nv_ > 0) mv(T_v_, vp, v_.data(), Scalar(1));
+    exact_target(rp, dp, vp);
     xs_ = v_.head(n_);
     ys_ = c_y_;
     mv(C_, xs_.data(), ys_.data(), Scalar(1));
     mv(Cd_, dp, ys_.data(), Scalar(1));
-    auto blk = rz_.head(q_);
-    blk.head(p_) = pend_.head(p_);
-    blk.segment(p_, m_) = us_;
-    blk.segment(p_ + m_, m_).setZero();
-    if (q_ > p_ + 2 * m_) blk.tail(n_) = xs_;
+    put_reference_block(0, pend_.head(p_));
   }
 
   // update_model() after its checks: the new plant model and operating point are in mu_Phi_ …
@@ -1369,9 +1381,7 @@ class TrackingMpc {
       if (composed) {  // s_q = [x̂[k−1|k−1]; e[k−1]; u[k−1]; v[k−1]; y; r; w; 1]
         // The last step's o holds q[k−1] (its u[k−1] written by advance()): y, r, w, 1 after it.
         Scalar* s = ob_[oi_].data() + Gp_.cols();
-        for (Index i = 0; i < pe; ++i) s[i] = y(i);
-        for (Index i = 0; i < p_; ++i) s[pe + i] = r_end_(i) = r(r.size() - p_ + i);
-        for (Index i = 0; i < nw_; ++i) s[pe + p_ + i] = v_last_(i);
+        put_measurements(s, y, r, pe);
         s[pe + p_ + nw_] = Scalar(1);
         g.deferred_ = false;  // (its x̂[k|k−1] is never formed: x̂[k|k] replaces x̂[k−1|k−1])
         detail::gemv8<Scalar>(Gq_.rows(), Gq_.cols(), Gq_.data(), Gq_.rows(), ob_[oi_].data(), o);
@@ -1379,9 +1389,7 @@ class TrackingMpc {
         g.settle();
         Scalar* s = s_.data();
         for (Index i = 0; i < ne; ++i) s[i] = g.x_(i);
-        for (Index i = 0; i < pe; ++i) s[ne + i] = y(i);
-        for (Index i = 0; i < p_; ++i) s[ne + pe + i] = r_end_(i) = r(r.size() - p_ + i);
-        for (Index i = 0; i < nw_; ++i) s[ne + pe + p_ + i] = v_last_(i);
+        put_measurements(s + ne, y, r, pe);
         for (Index i = 0; i < m_; ++i) s[ne + pe + p_ + nw_ + i] = up[i];
         detail::gemv8<Scalar>(Gc_.rows(), Gc_.cols(), Gc_.data(), Gc_.rows(), s, o);
       }
@@ -1439,27 +1447,27 @@ class TrackingMpc {
     }
     compute_target();
     if (r.size() == p_) {  // a constant target: one block, the Controller's F_r (1 ⊗ I) form
-      auto blk = rz_.head(q_);
-      blk.head(p_) = r;
-      blk.segment(p_, m_) = us_;
-      blk.segment(p_ + m_, m_).setZero();
-      if (q_ > p_ + 2 * m_) blk.tail(n_) = xs_;
+      put_reference_block(0, r);
       rz_len_ = q_;
-      const QpStatus s = ctrl_.step(z_, blk);
+      const QpStatus s = ctrl_.step(z_, rz_.head(q_));
       advance();
       return s;
     }
-    for (Index j = 0; j < Np_; ++j) {
-      auto blk = rz_.segment(j * q_, q_);
-      blk.head(p_) = r.segment(j * p_, p_);
-      blk.segment(p_, m_) = us_;
-      blk.segment(p_ + m_, m_).setZero();
-      if (q_ > p_ + 2 * m_) blk.tail(n_) = xs_;
-    }
+    for (Index j = 0; j < Np_; ++j) put_reference_block(j, r.segment(j * p_, p_));
     rz_len_ = rz_.size();
     const QpStatus s = ctrl_.step(z_, rz_);
     advance();
     return s;
+  }
+
+  // [y; r; w] at s (p_e + p + n_w entries) for G_c's and G_q's vectors; r's last block is
+  // kept as r_end_ (the target's reference).
+  template <typename DY, typename DR>
+  EIGEN_ALWAYS_INLINE void put_measurements(Scalar* s, const Eigen::MatrixBase<DY>& y,
+                                            const Eigen::MatrixBase<DR>& r, Index pe) {
+    for (Index i = 0; i < pe; ++i) s[i] = y(i);
+    for (Index i = 0; i < p_; ++i) s[pe + i] = r_end_(i) = r(r.size() - p_ + i);
+    for (Index i = 0; i < nw_; ++i) s[pe + p_ + i] = v_last_(i);
   }
 
   // A fused step's target: u_s at us (within the limits), the inputs of x_s, y_s and the
@@ -1525,10 +1533,7 @@ class TrackingMpc {
     const Scalar* dp = xhat_.data() + n_;
     const Scalar* vp = nv_ > 0 ? v_last_.data() + (v_last_.size() - nv_) : nullptr;
     if (exact_) {
-      v_ = t0_;
-      mv(T_r_, r_end_.data(), v_.data(), Scalar(1));
-      mv(T_d_, dp, v_.data(), Scalar(1));
-      if (nv_ > 0) mv(T_v_, vp, v_.data(), Scalar(1));
+      exact_target(r_end_.data(), dp, vp);
       done = within_bounds(v_.tail(m_));
     }
     TargetStatus st = TargetStatus::reachable;

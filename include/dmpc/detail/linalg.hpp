@@ -124,8 +124,9 @@ inline void gemv(Index rows, Index cols, const Scalar* A, Index lda, const Scala
   // y column by column waits on each store), four rows at a time: one row's sum is a chain of
   // dependent additions, and four independent chains (one vector register, A's columns being
   // contiguous) take the time of one. Per row the same operations in the same order as
-  // y_i += a_ij (alpha x_j) over j, so the result does not depend on the blocking. (Then two
-  // rows, then one.)
+  // y_i += a_ij (alpha x_j) over j, so the result does not depend on the blocking — bitwise in
+  // a build without FMA; with FMA (-march=native) the compiler may fuse a multiply-add in one
+  // block and not in another, and rows then agree to that rounding. (Then two rows, then one.)
   Index i = 0;
   for (; i + 4 <= rows; i += 4) {
     Scalar s0 = add ? y[i] : Scalar(0), s1 = add ? y[i + 1] : Scalar(0);

@@ -1213,8 +1213,9 @@ class TrackingMpc {
     }
   }
 
-  // [x_s; u_s] = t_0 + T_r r + T_d d̂ + T_v v into v_: the exact target's map (target_weights();
-  // the fused steps evaluate only its u_s rows, as the m rows of these products or G's).
+  // [x_s; u_s] = t_0 + T_r r + T_d d̂ + T_v v into v_: the exact target's map (target_weights()).
+  // A fused step evaluates only its u_s rows: three m-row products without a gain estimator,
+  // rows of G_c or G_q with one.
   void exact_target(const Scalar* rp, const Scalar* dp, const Scalar* vp) const {
     v_ = t0_;
     mv(T_r_, rp, v_.data(), Scalar(1));

@@ -1170,7 +1170,7 @@ class TrackingMpc {
     gp1_ = g.drive();
     gp1_.noalias() -= Gam.lazyProduct(g.input_operating_point());
     gain_ok_ = Gc_.topRows(np).allFinite() && Gp_.allFinite() && gp1_.allFinite();
-    target_rows(cr, cw, cu, c1);
+    target_rows(pe, cr, cw, cu, c1);
     if (!gain_q_) return;
     // G_q on [q[k−1]; y; r; w; 1]: G_c with x̂[k|k−1] = G_p q[k−1] + g_1.
     const auto Gx = Gc_.leftCols(ne);
@@ -1183,9 +1183,10 @@ class TrackingMpc {
     gain_ok_ = gain_ok_ && Gq_.allFinite();
   }
   // gain_maps(): the rows of u_s and f in G_c (zero unless fused_; fused_ cleared if they are
-  // not finite). cr, cw, cu, c1: the columns of r, w, u[k−1] and 1 in s.
-  void target_rows(Index cr, Index cw, Index cu, Index c1) {
-    const Index ne = n_ + nd_, np = Gp_.cols(), pe = np - ne - m_ - nv_;
+  // not finite). pe: the estimator's outputs; cr, cw, cu, c1: the columns of r, w, u[k−1] and 1
+  // in s.
+  void target_rows(Index pe, Index cr, Index cw, Index cu, Index c1) {
+    const Index ne = n_ + nd_, np = Gp_.cols();
     const auto X = Gc_.topRows(ne);
     auto U = Gc_.middleRows(ne + pe, m_);
     auto F = Gc_.bottomRows(Gc_.rows() - np);
@@ -1495,20 +1496,17 @@ class TrackingMpc {
   }
   EIGEN_ALWAYS_INLINE void advance() {
     const Scalar* u = ctrl_.input().data();
-    if (corrected_ && gain_q_) {  // predict([u; v]) deferred: see gain_maps()
+    if (corrected_) {  // x̂[k+1|k] = G_p q + g_1, q = [x̂[k|k]; e; u; v] (gain_maps())
       corrected_ = false;
       Gain& g = static_cast<Gain&>(*est_);
       Scalar* slot = ob_[oi_].data() + (n_ + nd_ + g.e_.size());  // q's u (u_s is read already)
-      for (Index i = 0; i < m_; ++i) slot[i] = g.pu_(i) = u[i];
-      for (Index i = 0; i < nv_; ++i) g.pu_(m_ + i) = v_last_(i);
-      g.deferred_ = true;
-      return;
-    }
-    if (corrected_) {  // x̂[k+1|k] = G_p [x̂[k|k]; e; u; v; 1] (gain_maps()), as predict(u)
-      corrected_ = false;
-      Gain& g = static_cast<Gain&>(*est_);
-      Scalar* slot = ob_[oi_].data() + (n_ + nd_ + g.e_.size());  // (u_s is read already)
       for (Index i = 0; i < m_; ++i) slot[i] = u[i];
+      if (gain_q_) {  // deferred, for the next step's G_q or the estimator's settle()
+        for (Index i = 0; i < m_; ++i) g.pu_(i) = u[i];
+        for (Index i = 0; i < nv_; ++i) g.pu_(m_ + i) = v_last_(i);
+        g.deferred_ = true;
+        return;
+      }
       Scalar* x = g.x_.data();
       for (Index i = 0; i < Gp_.rows(); ++i) x[i] = gp1_(i);
       detail::gemv<Scalar>(Gp_.rows(), Gp_.cols(), Gp_.data(), Gp_.rows(), ob_[oi_].data(), x,

@@ -12,6 +12,8 @@
 // clang-format off
 #include "dmpc/types.hpp"
 #include "dmpc/model.hpp"
+#include "dmpc/state_space.hpp"
+#include "dmpc/transfer_function.hpp"
 #include "dmpc/prediction.hpp"
 #include "dmpc/weights.hpp"
 #include "dmpc/gains.hpp"

@@ -423,4 +423,12 @@ DiscreteModel<Scalar> absorb_delay(const TransferMatrix<Scalar>& G,
                                          G.sample_time(), false, "absorb_delay");
 }
 
+// Compiled once for double under DMPC_SEPARATE_COMPILATION (detail/instantiation.hpp).
+// clang-format off
+DMPC_EXTERN_TEMPLATE(detail::DelayPlan<double> detail::plan_delays<double>(const TransferMatrix<double>&, double))
+DMPC_EXTERN_TEMPLATE(std::vector<detail::DelayBlock<double>> detail::delay_blocks<double>(const TransferMatrix<double>&, const MatrixX<double>&, double))
+DMPC_EXTERN_TEMPLATE(Eigen::Matrix<std::complex<double>, Dynamic, 1> zeros<double>(const TransferMatrix<double>&))
+DMPC_EXTERN_TEMPLATE(Eigen::Matrix<std::complex<double>, Dynamic, 1> detail::polynomial_roots<double>(const VectorX<double>&))
+// clang-format on
+
 }  // namespace dmpc

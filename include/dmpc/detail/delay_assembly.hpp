@@ -340,4 +340,13 @@ DiscreteModel<Scalar> assemble_delays(const std::vector<DelayBlock<Scalar>>& blo
 }
 
 }  // namespace detail
+
+// Compiled once for double under DMPC_SEPARATE_COMPILATION (detail/instantiation.hpp).
+// clang-format off
+DMPC_EXTERN_TEMPLATE(MatrixX<double> detail::reachable_basis<double>(const MatrixX<double>&, const MatrixX<double>&, double))
+DMPC_EXTERN_TEMPLATE(detail::MinimalPart<double> detail::minimal_part<double>(const MatrixX<double>&, const MatrixX<double>&, const MatrixX<double>&, double))
+DMPC_EXTERN_TEMPLATE(MatrixX<double> detail::steady_gain<double>(const MatrixX<double>&, const MatrixX<double>&, const MatrixX<double>&, const MatrixX<double>&, bool))
+DMPC_EXTERN_TEMPLATE(DiscreteModel<double> detail::assemble_delays<double>(const std::vector<detail::DelayBlock<double>>&, const VectorX<double>&, double, bool, const char*))
+// clang-format on
+
 }  // namespace dmpc

@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <functional>
+#include <random>
 #include <vector>
 
 #include <dmpc/controller.hpp>
@@ -133,6 +134,84 @@ TEST(TransferFunction, WoodBerryRealisationHasFourteenStatesAndExactChannels) {
   expect_matches_analytic(F, 0, 0, fopdt(12.8, 16.7, 1.5), 1.0, 200);
   expect_matches_analytic(F, 1, 0, fopdt(6.6, 10.9, 7.25), 1.0, 200);
   expect_matches_analytic(F, 1, 1, fopdt(-19.4, 14.4, 3), 1.0, 200);
+}
+
+// A channel Σ r_i / (s − p_i) (distinct real poles) as num / den, with its analytic step
+// response Σ r_i / p_i (e^{p_i t} − 1) after the dead time θ.
+struct PartialFractions {
+  std::vector<double> poles, residues;
+  double theta;
+  TF tf() const {
+    std::vector<double> den{1.0}, num(poles.size(), 0.0);
+    for (double p : poles) {  // den ← den · (s − p)
+      std::vector<double> next(den.size() + 1, 0.0);
+      for (std::size_t k = 0; k < den.size(); ++k) {
+        next[k] += den[k];
+        next[k + 1] -= p * den[k];
+      }
+      den = next;
+    }
+    for (std::size_t i = 0; i < poles.size(); ++i) {  // num += r_i Π_{j≠i} (s − p_j)
+      std::vector<double> term{residues[i]};
+      for (std::size_t j = 0; j < poles.size(); ++j) {
+        if (j == i) continue;
+        std::vector<double> next(term.size() + 1, 0.0);
+        for (std::size_t k = 0; k < term.size(); ++k) {
+          next[k] += term[k];
+          next[k + 1] -= poles[j] * term[k];
+        }
+        term = next;
+      }
+      for (std::size_t k = 0; k < term.size(); ++k) num[num.size() - term.size() + k] += term[k];
+    }
+    return TF(num, den, theta);
+  }
+  double step(double t) const {
+    if (t < theta) return 0.0;
+    double y = 0;
+    for (std::size_t i = 0; i < poles.size(); ++i)
+      y += residues[i] / poles[i] * (std::exp(poles[i] * (t - theta)) - 1.0);
+    return y;
+  }
+};
+
+TEST(TransferFunction, RandomTransferMatricesMatchTheirPartialFractions) {
+  // 3 x 2 matrices of channels of order 1-3 with random poles, residues and dead times (whole,
+  // fractional, and shared within a column or a row, so that lines, groups and minreal all
+  // work); every channel's step and pulse response against its analytic response.
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> pole(-1.0, -0.2), res(-2.0, 2.0), delay(0.0, 4.0);
+  std::uniform_int_distribution<int> order(1, 3), coin(0, 2);
+  const double h = 0.5;
+  for (int trial = 0; trial < 20; ++trial) {
+    std::vector<std::vector<PartialFractions>> ch(3, std::vector<PartialFractions>(2));
+    std::vector<std::vector<TF>> rows(3);
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 2; ++j) {
+        PartialFractions& c = ch[std::size_t(i)][std::size_t(j)];
+        const int n = order(rng);
+        for (int k = 0; k < n; ++k) {
+          c.poles.push_back(pole(rng) - 1.0 * k);  // at least 0.2 apart
+          c.residues.push_back(res(rng));
+        }
+        const int pick = coin(rng);  // a fresh delay, the column's first, or a whole number
+        c.theta = pick == 0 || i == 0 ? delay(rng) * h
+                  : pick == 1         ? ch[0][std::size_t(j)].theta
+                                      : std::round(delay(rng)) * h;
+        if (trial % 4 == 0)
+          c.poles = ch[0][0].poles.size() == c.poles.size() && i + j > 0
+                        ? ch[0][0].poles
+                        : c.poles;  // shared dynamics: minreal has work
+        rows[std::size_t(i)].push_back(c.tf());
+      }
+    const auto M = dmpc::c2d(TM(rows), h);
+    for (Eigen::Index i = 0; i < 3; ++i)
+      for (Eigen::Index j = 0; j < 2; ++j) {
+        const PartialFractions& c = ch[std::size_t(i)][std::size_t(j)];
+        expect_matches_analytic(
+            M, i, j, [&](double t) { return c.step(t); }, h, 60);
+      }
+  }
 }
 
 TEST(TransferFunction, DelayCommonToAnOutputIsOneShiftRegister) {

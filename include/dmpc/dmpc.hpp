@@ -18,6 +18,7 @@
 #include "dmpc/constraints.hpp"
 #include "dmpc/qp/qp.hpp"
 #include "dmpc/simulation.hpp"
+#include "dmpc/closed_loop.hpp"  // its CSV writer: dmpc/closed_loop_csv.hpp (needs <fstream>)
 #include "dmpc/linearisation.hpp"
 #include "dmpc/place.hpp"
 #include "dmpc/observer.hpp"

@@ -39,6 +39,8 @@ dmpc_add_gtest(dual_gradient_test dual_gradient_test.cpp)
 dmpc_add_gtest(reliability_test reliability_test.cpp)
 dmpc_add_gtest(estimation_test estimation_test.cpp)
 dmpc_add_gtest(tracking_test tracking_test.cpp)
+dmpc_add_gtest(closed_loop_test closed_loop_test.cpp)
+target_link_libraries(closed_loop_test PRIVATE GTest::gmock)  # EXPECT_THAT / HasSubstr
 
 # The README's usage snippet, extracted from README.md at configure time and compiled as is.
 file(READ ${PROJECT_SOURCE_DIR}/README.md _readme)

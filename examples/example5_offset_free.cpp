@@ -21,6 +21,8 @@
 // columns k,t,u1,y1,x1,x2,xhat1,xhat2,dhat (dhat = 0 for textbook).
 #include <cstdio>
 
+#include <dmpc/closed_loop.hpp>
+#include <dmpc/closed_loop_csv.hpp>
 #include <dmpc/controller.hpp>
 #include <dmpc/observer.hpp>
 #include <dmpc/tracking_mpc.hpp>
@@ -33,22 +35,52 @@ namespace {
 using Vec1 = Eigen::Matrix<double, 1, 1>;
 const double h = 0.1, t_end = 30.0, t_dist = 5.0, d_step = -0.1, gain_error = 1.2;
 const int steps = 300;
-
-struct TruePlant {
-  Eigen::Matrix2d Phi;
-  Eigen::Vector2d Gamma;
-  Eigen::RowVector2d C;
-  Eigen::Vector2d x = Eigen::Vector2d::Zero();
-  double y() const { return C * x; }
-  void step(double u, double d) { x = Phi * x + Gamma * (u + d); }
-};
+using Model = dmpc::DiscreteModel<double, 2, 1, 1>;
 
 double disturbance(int k) {
   return k * h >= t_dist - 1e-12 ? d_step : 0.0;
 }
 
-double textbook(const dmpc::DiscreteModel<double, 2, 1, 1>& model, TruePlant plant,
-                const std::string& out) {
+// Example 2's controller fed by the observer's estimate x̂[k|k−1]; the observer then takes
+// u[k] and y[k]. To the simulator the pair is one controller from y to u.
+struct ObserverController {
+  dmpc::Controller<double, 2, 1, 1>& mpc;
+  dmpc::DiscreteLuenbergerObserver<double, 2, 1, 1>& obs;
+  Eigen::Vector2d xhat = Eigen::Vector2d::Zero();  // the estimate the last step used
+
+  template <typename DY, typename DR>
+  dmpc::QpStatus step(const Eigen::MatrixBase<DY>& y, const Eigen::MatrixBase<DR>& r) {
+    xhat = obs.estimate();
+    const dmpc::QpStatus s = mpc.step(xhat, r);
+    obs.update(mpc.input(), y);
+    return s;
+  }
+  const Vec1& input() const { return mpc.input(); }
+  bool used_fallback() const { return mpc.used_fallback(); }
+};
+
+// The closed loop of both cases: y measured, u + d applied to the true plant, three extra
+// columns recorded after each step; checks every step and writes the case's CSV.
+template <typename Ctrl, typename Record>
+double run(Ctrl& ctrl, const Model& truth, Record record, const std::string& out,
+           const std::string& name) {
+  dmpc::LinearPlant<double> true_plant(truth, Eigen::Vector2d::Zero());
+  dmpc::Scenario<double> scenario;
+  scenario.reference(Vec1::Ones())
+      .input_disturbance([](Eigen::Index k) { return Eigen::VectorXd(Vec1(disturbance(int(k)))); })
+      .record({"xhat1", "xhat2", "dhat"}, record);
+  const auto log = dmpc::simulate_loop(ctrl, true_plant, steps + 1, scenario);
+  example::expect(log.count(dmpc::QpStatus::optimal) == log.steps(),
+                  "example5 " + name + ": QP not solved");
+  example::expect(log.U.minCoeff() >= -0.3 && log.U.maxCoeff() <= 0.5,
+                  "example5 " + name + ": input outside -0.3 <= u <= 0.5");
+  const std::string path = out + "/example5_offset_free_" + name + ".csv";
+  dmpc::write_csv(log, path);
+  std::cout << "wrote " << path << "\n";
+  return true_plant.output()(0) - 1.0;
+}
+
+double textbook(const Model& model, const Model& truth, const std::string& out) {
   dmpc::ConstraintBuilder<double, 2, 1, 1> cb(model, 3, 3);
   cb.input_limits(-0.3, 0.5, dmpc::Horizon::all);
   dmpc::Controller<double, 2, 1, 1> mpc(cb, Eigen::Matrix3d::Identity(),
@@ -57,23 +89,16 @@ double textbook(const dmpc::DiscreteModel<double, 2, 1, 1>& model, TruePlant pla
   auto obs = dmpc::DiscreteLuenbergerObserver<double, 2, 1, 1>::from_poles(
       model.Phi(), model.Gamma(), model.C(), poles);
   example::print("textbook: observer gain L (predictor form)", obs.gain(), 17);
-  example::Csv csv(out, "example5_offset_free_textbook", 1, 1, 2, {"xhat1", "xhat2", "dhat"});
-  for (int k = 0; k <= steps; ++k) {
-    const double y = plant.y();
-    const Eigen::Vector2d xhat = obs.estimate();  // x̂[k|k−1]
-    example::expect(mpc.step(xhat, Vec1::Ones()) == dmpc::QpStatus::optimal,
-                    "example5 textbook: QP not solved");
-    const double u = mpc.input()(0);
-    example::expect(u >= -0.3 && u <= 0.5, "example5 textbook: input outside -0.3 <= u <= 0.5");
-    csv.row(k, k * h, mpc.input(), Vec1(y), plant.x, {xhat(0), xhat(1), 0.0});
-    obs.update(mpc.input(), Vec1(y));
-    plant.step(u, disturbance(k));
-  }
-  return plant.y() - 1.0;
+  ObserverController ctrl{mpc, obs};
+  return run(
+      ctrl, truth,
+      [&ctrl](Eigen::Index) {
+        return Eigen::VectorXd(Eigen::Vector3d(ctrl.xhat(0), ctrl.xhat(1), 0.0));
+      },
+      out, "textbook");
 }
 
-double offset_free(const dmpc::DiscreteModel<double, 2, 1, 1>& model, TruePlant plant,
-                   const std::string& out) {
+double offset_free(const Model& model, const Model& truth, const std::string& out) {
   dmpc::TrackingDesign<double> design(model, 3, 3);
   design.weights(Vec1(1.0), Vec1(0.01), Vec1(0.0));
   design.input_limits(-0.3, 0.5);
@@ -107,18 +132,11 @@ double offset_free(const dmpc::DiscreteModel<double, 2, 1, 1>& model, TruePlant 
                     "example5: Kalman gain differs from the Riccati iteration");
   }
 
-  example::Csv csv(out, "example5_offset_free_offset_free", 1, 1, 2, {"xhat1", "xhat2", "dhat"});
-  for (int k = 0; k <= steps; ++k) {
-    const double y = plant.y();
-    const dmpc::QpStatus s = mpc.step(Vec1(y), Vec1::Ones());
-    example::expect(s == dmpc::QpStatus::optimal, "example5 offset_free: QP not solved");
-    const double u = mpc.input()(0);
-    example::expect(u >= -0.3 && u <= 0.5, "example5 offset_free: input outside -0.3 <= u <= 0.5");
+  const auto record = [&mpc](Eigen::Index) {
     const Eigen::VectorXd xh = mpc.state_estimate(), dh = mpc.disturbance_estimate();
-    csv.row(k, k * h, mpc.input(), Vec1(y), plant.x, {xh(0), xh(1), dh(0)});
-    plant.step(u, disturbance(k));
-  }
-  return plant.y() - 1.0;
+    return Eigen::VectorXd(Eigen::Vector3d(xh(0), xh(1), dh(0)));
+  };
+  return run(mpc, truth, record, out, "offset_free");
 }
 
 }  // namespace
@@ -140,11 +158,11 @@ int main(int argc, char** argv) {
 
   const example::WangPlant wang;
   const auto model = dmpc::c2d(wang.A, wang.B, wang.C, h);
-  TruePlant plant{model.Phi(), gain_error * model.Gamma(), model.C()};
+  const Model truth(model.Phi(), gain_error * model.Gamma(), model.C(), h);
   std::printf("model: Phi, Gamma of Example 2 (h = %g s); plant Gamma = %g x model Gamma\n", h,
               gain_error);
-  const double e_text = textbook(model, plant, out);
-  const double e_free = offset_free(model, plant, out);
+  const double e_text = textbook(model, truth, out);
+  const double e_free = offset_free(model, truth, out);
   std::printf("steady-state error y(%g s) - r: textbook %.17g, offset_free %.17g\n", t_end, e_text,
               e_free);
   example::expect(std::abs(e_text) > 1e-3,

@@ -360,7 +360,7 @@ TEST(ClosedLoop, BadSizesThrowNamingTheArgument) {
                 dmpc::NonlinearPlant<double>::continuous(cubic_wang, wang_output,
                                                          Eigen::Vector2d::Zero(), 1, 0.0);
               }),
-              HasSubstr("h: sample time must be finite and > 0"));
+              HasSubstr("NonlinearPlant::continuous: h: sample time must be finite and > 0"));
   // Nothing ran: the plant is still at x0.
   EXPECT_TRUE(plant.state() == VectorXd::Zero(2));
 }

@@ -97,6 +97,7 @@ class NonlinearPlant {
   static NonlinearPlant continuous(Dynamics f, OutputMap g, const Eigen::MatrixBase<DX>& x0,
                                    Index nu, Scalar h, Integration method = Integration::rk4,
                                    int substeps = 1) {
+    detail::check_sample_time(h, "NonlinearPlant::continuous");
     NonlinearPlant plant(std::move(f), std::move(g), x0, nu, h);
     plant.ct_.emplace(plant.f_, x0, nu, h, method, substeps);
     return plant;
@@ -389,14 +390,33 @@ ClosedLoopLog<Scalar> sized_log(Index n, Index m, Index p, Index steps,
   return log;
 }
 
-/// The controller's step with the measurement the scenario asks for, timed.
-template <typename Ctrl, typename Vec, typename Ref>
-QpStatus timed_step(Ctrl& controller, const Vec& meas, const Ref& r, double& seconds) {
+/// Step k of the controller on `meas` and r[k], timed (steady clock); its status, fallback
+/// flag, time and input u[k] into the log.
+template <typename Ctrl, typename Vec, typename Ref, typename Scalar>
+void control_step(Ctrl& controller, const Vec& meas, const Ref& r, Index k,
+                  ClosedLoopLog<Scalar>& log) {
   const auto t0 = std::chrono::steady_clock::now();
   const QpStatus s = controller.step(meas, r);
   const auto t1 = std::chrono::steady_clock::now();
-  seconds = std::chrono::duration<double>(t1 - t0).count();
-  return s;
+  log.status.push_back(s);
+  log.fallback.push_back(controller.used_fallback());
+  log.solve_seconds.push_back(std::chrono::duration<double>(t1 - t0).count());
+  log.U.col(k) = controller.input();
+}
+
+/// y_meas[k] = plant output + dy[k] + noise[k], evaluated left to right.
+template <typename Plant, typename Resolved, typename Vec>
+void measure(const Plant& plant, const Resolved& s, Index k, Vec& y) {
+  y = plant.output();
+  y += s.dy.col(k);
+  y += s.noise.col(k);
+}
+
+/// The log's sample time: the scenario's, else the plant's, else 1 (t counts samples).
+template <typename Scalar, typename Plant>
+Scalar log_sample_time(const Scenario<Scalar>& sc, const Plant& plant) {
+  if (sc.sample_time() > Scalar(0)) return sc.sample_time();
+  return plant.sample_time() > Scalar(0) ? Scalar(plant.sample_time()) : Scalar(1);
 }
 
 /// The scenario's extra columns at step k into log.extra.
@@ -436,26 +456,18 @@ ClosedLoopLog<PlantScalar<Plant>> simulate_loop(Ctrl& controller, Plant& plant, 
                               " entries, expected ", m, " (the plant's inputs)"));
   const auto s = scenario.resolve(m, p, steps);
   ClosedLoopLog<Scalar> log = detail::sized_log<Scalar>(n, m, p, steps, scenario.extra_names());
-  const Scalar h = scenario.sample_time() > Scalar(0) ? scenario.sample_time()
-                   : plant.sample_time() > Scalar(0)  ? plant.sample_time()
-                                                      : Scalar(1);
+  const Scalar h = detail::log_sample_time(scenario, plant);
   VectorX<Scalar> y(p), u(m);
   for (Index k = 0; k < steps; ++k) {
     log.T(k) = Scalar(k) * h;
     log.X.col(k) = plant.state();
-    y = plant.output();
-    y += s.dy.col(k);
-    y += s.noise.col(k);
-    log.Y.col(k) = y;
     log.R.col(k) = s.r.col(k);
-    double seconds = 0;
-    const QpStatus st = scenario.state_measured()
-                            ? detail::timed_step(controller, plant.state(), s.r.col(k), seconds)
-                            : detail::timed_step(controller, y, s.r.col(k), seconds);
-    log.status.push_back(st);
-    log.fallback.push_back(controller.used_fallback());
-    log.solve_seconds.push_back(seconds);
-    log.U.col(k) = controller.input();
+    detail::measure(plant, s, k, y);
+    log.Y.col(k) = y;
+    if (scenario.state_measured())
+      detail::control_step(controller, plant.state(), s.r.col(k), k, log);
+    else
+      detail::control_step(controller, y, s.r.col(k), k, log);
     detail::record_extra(scenario, k, log);
     u = controller.input();
     u += s.du.col(k);

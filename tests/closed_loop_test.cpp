@@ -361,6 +361,10 @@ TEST(ClosedLoop, BadSizesThrowNamingTheArgument) {
                                                          Eigen::Vector2d::Zero(), 1, 0.0);
               }),
               HasSubstr("NonlinearPlant::continuous: h: sample time must be finite and > 0"));
+  EXPECT_THAT(what_of([&] {
+                dmpc::NonlinearPlant<double>::discrete(cubic_wang, {}, MatrixXd::Zero(2, 2), 1);
+              }),
+              HasSubstr("NonlinearPlant: x0: expected a column vector (n >= 1), got 2x2"));
   // Nothing ran: the plant is still at x0.
   EXPECT_TRUE(plant.state() == VectorXd::Zero(2));
 }

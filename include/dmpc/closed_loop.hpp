@@ -143,17 +143,23 @@ class NonlinearPlant {
  private:
   template <typename DX>
   NonlinearPlant(Dynamics f, OutputMap g, const Eigen::MatrixBase<DX>& x0, Index nu, Scalar h)
-      : f_(std::move(f)), g_(std::move(g)), x_(x0), n_(x0.rows()), m_(nu), p_(0), h_(h) {
+      : f_(std::move(f)), g_(std::move(g)), x_(column(x0)), n_(x0.rows()), m_(nu), p_(0), h_(h) {
     detail::require(static_cast<bool>(f_), "NonlinearPlant: f: empty callable");
-    detail::require(x0.cols() == 1 && n_ >= 1,
-                    detail::cat("NonlinearPlant: x0: expected a column vector (n >= 1), got ",
-                                x0.rows(), "x", x0.cols()));
     detail::require(nu >= 1, detail::cat("NonlinearPlant: nu: must be >= 1, got ", nu));
     detail::require(std::isfinite(double(h)) && h >= Scalar(0),
                     detail::cat("NonlinearPlant: h: must be finite and >= 0, got ", h));
     detail::check_size(f_(x_, Vector::Zero(nu)), n_, 1, "NonlinearPlant: f(x0, 0)");
     p_ = output().size();
     detail::require(p_ >= 1, "NonlinearPlant: g: g(x0) must have at least one entry");
+  }
+
+  // x0 as the state vector, checked before it is copied.
+  template <typename DX>
+  static Vector column(const Eigen::MatrixBase<DX>& x0) {
+    detail::require(x0.cols() == 1 && x0.rows() >= 1,
+                    detail::cat("NonlinearPlant: x0: expected a column vector (n >= 1), got ",
+                                x0.rows(), "x", x0.cols()));
+    return x0;
   }
 
   Dynamics f_;

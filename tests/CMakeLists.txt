@@ -40,6 +40,10 @@ dmpc_add_gtest(reliability_test reliability_test.cpp)
 dmpc_add_gtest(estimation_test estimation_test.cpp)
 dmpc_add_gtest(tracking_test tracking_test.cpp)
 dmpc_add_gtest(transfer_function_test transfer_function_test.cpp)
+dmpc_add_gtest(closed_loop_test closed_loop_test.cpp)
+# EXPECT_THAT / HasSubstr (GoogleMock; Debian's libgmock-dev, which .ci/run installs)
+target_link_libraries(transfer_function_test PRIVATE GTest::gmock)
+target_link_libraries(closed_loop_test PRIVATE GTest::gmock)
 
 # The README's usage snippet, extracted from README.md at configure time and compiled as is.
 file(READ ${PROJECT_SOURCE_DIR}/README.md _readme)

@@ -12,6 +12,7 @@
 // clang-format off
 #include "dmpc/types.hpp"
 #include "dmpc/model.hpp"
+#include "dmpc/delay_states.hpp"
 #include "dmpc/prediction.hpp"
 #include "dmpc/weights.hpp"
 #include "dmpc/gains.hpp"

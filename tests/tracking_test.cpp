@@ -884,4 +884,132 @@ TEST(Controller, UpdateModelEqualsAFreshBuild) {
   EXPECT_TRUE(close(a.cost().H, c.cost().H));
 }
 
+// Issue 32 item 5: delay lines carry no process noise by default.
+namespace {
+// A first-order lag y⁺ = a y + b u[k−delay] as [lag; s_1 … s_delay]: s_1⁺ = u, s_{i+1}⁺ = s_i,
+// lag⁺ = a lag + b s_delay (the form c2d with an input delay produces).
+dmpc::DiscreteModel<double> lag_with_input_delay(double a, double b, Index delay) {
+  const Index n = delay + 1;
+  MatrixXd Phi = MatrixXd::Zero(n, n), Gamma = MatrixXd::Zero(n, 1), C = MatrixXd::Zero(1, n);
+  Phi(0, 0) = a;
+  Phi(0, n - 1) = b;
+  Gamma(1, 0) = 1;
+  for (Index i = 2; i < n; ++i) Phi(i, i - 1) = 1;
+  C(0, 0) = 1;
+  return dmpc::DiscreteModel<double>(Phi, Gamma, C);
+}
+const MatrixXd& filter_gain(const Tracking& mpc) {
+  return static_cast<const dmpc::SteadyKalmanFilter<double>&>(mpc.estimator()).filter_gain();
+}
+}  // namespace
+
+TEST(DelayStates, ShiftRegistersOfAnInputDelayLine) {
+  const auto model = lag_with_input_delay(0.8, 0.4, 3);  // [lag, s1, s2, s3]
+  EXPECT_EQ(dmpc::shift_register_states(model.Phi(), model.Gamma()), (std::vector<Index>{1, 2, 3}));
+  // Not copies: a held state x⁺ = x, a ring x1⁺ = x2, x2⁺ = x1, a factor that is not exactly 1,
+  // two nonzeros.
+  MatrixXd Phi = MatrixXd::Zero(5, 5), Gamma = MatrixXd::Zero(5, 1);
+  Phi(0, 0) = 1;
+  Phi(1, 2) = 1;
+  Phi(2, 1) = 1;
+  Phi(3, 0) = 1 - 2e-16;
+  Phi(4, 0) = 1;
+  Gamma(4, 0) = 0.5;
+  EXPECT_TRUE(dmpc::shift_register_states(Phi, Gamma).empty());
+  // A chain that reads a ring is not a delay line either; one that reads a held state is.
+  MatrixXd Phi2 = MatrixXd::Zero(4, 4), Gamma2 = MatrixXd::Zero(4, 1);
+  Phi2(0, 1) = 1;
+  Phi2(1, 0) = 1;
+  Phi2(2, 0) = 1;
+  Phi2(3, 3) = 0.5;
+  Phi2(3, 2) = 0;
+  Gamma2(3, 0) = 1;
+  EXPECT_TRUE(dmpc::shift_register_states(Phi2, Gamma2).empty());
+  Phi2(0, 1) = 0;
+  Phi2(0, 0) = 0.9;  // x0 is a lag now: x1, x2 copy it
+  EXPECT_EQ(dmpc::shift_register_states(Phi2, Gamma2), (std::vector<Index>{1, 2}));
+  EXPECT_NE(what_of([&] {
+              dmpc::shift_register_states(Phi2, MatrixXd::Zero(3, 1));
+            }).find("shift_register_states: Gamma"),
+            std::string::npos);
+}
+
+// The default W is 0 on the shift registers, 1 on the lag and the disturbance state, read back
+// through process_noise(); the Kalman filter builds and the loop tracks. The state-measured
+// design's filter (input disturbance) uses the same default.
+TEST(DelayStates, DefaultProcessNoiseIsZeroOnDelayStates) {
+  const auto model = lag_with_input_delay(0.8, 0.4, 3);
+  Design d(model, 20, 3);
+  Tracking mpc(d);
+  const VectorXd expected = (VectorXd(5) << 1, 0, 0, 0, 1).finished();
+  EXPECT_EQ(mpc.process_noise(), MatrixXd(expected.asDiagonal()));
+  EXPECT_TRUE(filter_gain(mpc).allFinite());
+  Design given(model, 20, 3);  // an explicit W is used as given
+  given.kalman(MatrixXd::Identity(5, 5), MatrixXd::Identity(1, 1));
+  EXPECT_EQ(Tracking(given).process_noise(), MatrixXd::Identity(5, 5));
+  Design measured(model, 20, 3);
+  measured.state_measured();
+  Tracking ms(measured);
+  EXPECT_EQ(ms.process_noise(), MatrixXd(expected.asDiagonal()));
+  // Closed loop on the model: y reaches r.
+  VectorXd x = VectorXd::Zero(4);
+  const VectorXd r = VectorXd::Constant(1, 1.0);
+  for (int k = 0; k < 200; ++k) {
+    ASSERT_EQ(mpc.step(model.output(x), r), dmpc::QpStatus::optimal);
+    x = model.next_state(x, mpc.input());
+  }
+  EXPECT_NEAR(x(0), 1.0, 1e-9);
+}
+
+// A plant without unit rows: W = I, and the gain is bitwise that of kalman(I, I).
+TEST(DelayStates, WithoutDelayStatesTheDefaultIsUnchanged) {
+  const MatrixXd Phi = (MatrixXd(2, 2) << 0.9, 0.2, 0.0, 0.7).finished();
+  const MatrixXd Gamma = (MatrixXd(2, 1) << 0.0, 0.5).finished();
+  const MatrixXd C = (MatrixXd(1, 2) << 1.0, 0.0).finished();
+  const dmpc::DiscreteModel<double> model(Phi, Gamma, C);
+  EXPECT_TRUE(dmpc::shift_register_states(Phi, Gamma).empty());
+  Design d(model, 15, 3), given(model, 15, 3);
+  given.kalman(MatrixXd::Identity(3, 3), MatrixXd::Identity(1, 1));
+  Tracking a(d), b(given);
+  EXPECT_EQ(a.process_noise(), MatrixXd::Identity(3, 3));
+  EXPECT_EQ(filter_gain(a), filter_gain(b));  // bitwise
+}
+
+// The benefit: on a first-order-plus-dead-time plant (gain 2, τ = 10 samples, 5 samples dead
+// time, ZOH), an unmeasured step disturbance at the plant input is rejected faster with the
+// default W (no noise on the delay line) than with W = I on every state.
+TEST(DelayStates, DelayLineWithoutNoiseRejectsAnInputDisturbanceFaster) {
+  const double a = std::exp(-0.1), b = 2 * (1 - a);
+  const auto model = lag_with_input_delay(a, b, 5);
+  auto run = [&](bool unit_w) {
+    Design d(model, 40, 5);
+    d.weights(MatrixXd::Identity(1, 1), MatrixXd::Zero(1, 1), 0.1 * MatrixXd::Identity(1, 1));
+    if (unit_w) d.kalman(MatrixXd::Identity(7, 7), MatrixXd::Identity(1, 1));
+    Tracking mpc(d);
+    VectorXd x = VectorXd::Zero(6);
+    const VectorXd r = VectorXd::Constant(1, 1.0);
+    std::vector<double> err;
+    for (int k = 0; k < 200; ++k) {
+      EXPECT_EQ(mpc.step(model.output(x), r), dmpc::QpStatus::optimal);
+      const double d_in = k >= 100 ? 0.3 : 0.0;  // the unmeasured step at the plant input
+      x = model.next_state(x, mpc.input() + VectorXd::Constant(1, d_in));
+      err.push_back(std::abs(model.output(x)(0) - r(0)));
+    }
+    return err;
+  };
+  const auto shift = run(false), unit = run(true);
+  EXPECT_LT(shift[99], 1e-6);  // settled before the disturbance
+  EXPECT_LT(unit[99], 1e-6);
+  double iae_shift = 0, iae_unit = 0;
+  for (int k = 100; k < 200; ++k) {
+    iae_shift += shift[std::size_t(k)];
+    iae_unit += unit[std::size_t(k)];
+  }
+  // Measured: 40 samples after the step |y − r| = 0.0432 (default) against 0.0469 (W = I);
+  // summed over the 100 samples after it 5.77 against 5.96.
+  EXPECT_LT(shift[140], 0.95 * unit[140]);
+  EXPECT_LT(shift[140], 0.045);
+  EXPECT_LT(iae_shift, 0.98 * iae_unit);
+}
+
 }  // namespace

@@ -29,6 +29,7 @@
 
 #include "dmpc/constraints.hpp"
 #include "dmpc/controller.hpp"
+#include "dmpc/delay_states.hpp"
 #include "dmpc/detail/check.hpp"
 #include "dmpc/detail/linalg.hpp"
 #include "dmpc/estimation.hpp"
@@ -90,8 +91,13 @@ inline const char* to_string(TargetStatus s) {
 /// \endcode
 /// Defaults: Q_y = I, R_u = 0, R_Δu = 0.1 I (MATLAB MPC Toolbox's OV, MV and MVRate weights);
 /// an integrating output disturbance per output; a steady-state Kalman filter with unit process
-/// noise on every augmented state (G = I, W = I) and unit measurement noise (V = I), as
-/// ModelPredictiveControl.jl's defaults.
+/// noise (G = I, W diagonal) on every augmented state except the plant's shift registers — the
+/// delay lines x_i⁺ = x_l or x_i⁺ = u_j of a model with dead time (shift_register_states()),
+/// which are exact and get 0 — and unit measurement noise (V = I), as ModelPredictiveControl.jl's
+/// defaults but for the delay states (MATLAB's default filter draws its white noise through the
+/// disturbance and noise models' inputs, not on each plant state, so the delay states its
+/// absorbDelay adds carry none of their own either). TrackingMpc::process_noise() returns the W
+/// in use. Without delay states W = I, as before.
 template <typename Scalar = double>
 class TrackingDesign {
  public:
@@ -249,7 +255,8 @@ class TrackingDesign {
 
   /// \brief Steady-state Kalman filter (default) with process-noise covariance W on the
   /// augmented state [x; d] (n + n_d square, ⪰ 0, entering directly: G = I), measurement-noise
-  /// covariance V (p x p, ≻ 0) and optional cross-covariance N ((n + n_d) x p).
+  /// covariance V (p x p, ≻ 0) and optional cross-covariance N ((n + n_d) x p). Without this
+  /// call W is the default of the class comment (I but 0 on shift-register states).
   template <typename DW, typename DV>
   TrackingDesign& kalman(const Eigen::MatrixBase<DW>& W, const Eigen::MatrixBase<DV>& V) {
     est_ = EstimatorKind::steady_kalman;
@@ -471,6 +478,13 @@ class TrackingMpc {
   const Matrix& B_d() const { return Bd_; }
   /// C_d (p x n_d) of the disturbance model.
   const Matrix& C_d() const { return Cd_; }
+  /// \brief The process-noise covariance W on the augmented state [x; d] ((n + n_d) square,
+  /// G = I) the estimator was built with: the design's kalman() / time_varying_kalman() W, else
+  /// the default — 1 on the diagonal except 0 on the plant's shift registers
+  /// (shift_register_states() of Φ, Γ: exact delayed copies carry no noise; the disturbance
+  /// states always carry it). A Luenberger, custom or (without disturbance states) measured-state
+  /// estimator does not use it.
+  const Matrix& process_noise() const { return W_; }
   /// Terminal weight P (empty without terminal_cost()).
   const Matrix& terminal_weight() const { return P_term_; }
   /// Number of disturbance states n_d.
@@ -637,6 +651,7 @@ class TrackingMpc {
   struct Prepared {
     Index n, m, p, nd, nv, nw, nz, q;
     Matrix Bd, Cd, Phi_e, Gamma_e, C_e, Phi_z, Gamma_z, C_z, Qz, P_term;
+    Matrix W;  // the estimator's process noise on [x; d] (process_noise())
     Vector c_x, c_y;
     bool state_measured;
     bool bd_is_gamma = false;  // an input disturbance model: B_d follows Γ in update_model()
@@ -700,6 +715,14 @@ class TrackingMpc {
       if (nv > 0) Gamma_e.block(0, m, n, nv) = d.Bv_;
       C_e.resize(pe, n + nd);
       C_e << Cm, Cdm;
+      // Process noise: the design's W, else 1 on every augmented state but the plant's shift
+      // registers (exact delayed copies: shift_register_states()).
+      if (d.W_.size() > 0) {
+        W = d.W_;
+      } else {
+        W = Matrix::Identity(n + nd, n + nd);
+        for (const Index i : shift_register_states(d.Phi_, d.Gamma_)) W(i, i) = 0;
+      }
       // Prediction model on z = [x; d; w; u_prev; u_pp; 1].
       const Index iw = n + nd, iu = iw + nw, iup = iu + m, i1 = iup + m;
       nz = i1 + 1;
@@ -815,6 +838,7 @@ class TrackingMpc {
         x_op_(d.x_op_),
         u_op_(d.u_op_),
         P_term_(pr.P_term),
+        W_(pr.W),
         est_model_(pr.Phi_e, pr.Gamma_e, pr.C_e, d.h_),
         est_(make_estimator(d, pr)),
         ctrl_(make_controller(d, pr, settings)),
@@ -858,7 +882,7 @@ class TrackingMpc {
     const Index ne = pr.n + pr.nd, pe = pr.C_e.rows();
     std::unique_ptr<StateEstimator<Scalar>> e;
     try {
-      const Matrix W = d.W_.size() ? d.W_ : Matrix(Matrix::Identity(ne, ne));
+      const Matrix& W = pr.W;
       const Matrix V = d.V_.size() ? d.V_ : Matrix(Matrix::Identity(pe, pe));
       const Matrix G = Matrix::Identity(ne, ne);
       switch (d.est_) {
@@ -1598,6 +1622,7 @@ class TrackingMpc {
   Matrix Qy_;
   Vector x_op_, u_op_;
   Matrix P_term_;
+  Matrix W_;  // process_noise()
   DiscreteModel<Scalar> est_model_;
   std::unique_ptr<StateEstimator<Scalar>> est_;
   Inner ctrl_;

@@ -11,6 +11,7 @@
 #include <limits>
 #include <string>
 #include <type_traits>
+#include <vector>
 
 #include "dmpc/constraints.hpp"
 #include "dmpc/detail/check.hpp"
@@ -130,11 +131,49 @@ class Controller {
   template <typename, typename>
   friend class TrackingMpc;
   // Selects the constructor below (one instantiation whatever Q's, R's types). TrackingMpc,
-  // whose R weighs Δu and may be zero, asks for R ⪰ 0 and its own hint when H is singular.
+  // whose R weighs Δu and may be zero, asks for R ⪰ 0 and its own hint when H is singular, and
+  // for its scale factors (TrackingDesign::scale_factors): the QP is then posed in ũ = u / s_u
+  // (columns of H, A, A_eq and f scaled by s_u) with each row of an input or rate limit divided
+  // by its channel's s_u and each row of group g by group_scale[g] of its channel (empty: 1).
   struct Weights {
     bool semidefinite_R = false;
     const char* hint = nullptr;
+    Vector input_scale;               // m entries > 0, or empty: no scaling
+    std::vector<Vector> group_scale;  // per limit declaration: its channels' scales, or empty
   };
+  // The scaling of the posed QP (Weights): [Ũ; ε] = diag(col)⁻¹ [U; ε], rows diag(row) A;
+  // both empty without scaling. Set at construction.
+  struct Scaling {
+    Vector col, row;
+    bool on() const { return col.size() > 0; }
+  };
+  static Scaling make_scaling(const Weights& w, const StackedConstraints<Scalar, N, M>& cons,
+                              Index m, Index Nu) {
+    Scaling sc;
+    if (w.input_scale.size() == 0) return sc;
+    const Index nU = cons.decision_size, ns = cons.slacks();
+    sc.col = Vector::Ones(nU + ns);
+    for (Index j = 0; j < Nu; ++j) sc.col.segment(j * m, m) = w.input_scale;
+    sc.row = Vector::Ones(cons.A.rows());
+    for (std::size_t i = 0; i < cons.rows.size(); ++i) {
+      const ConstraintRow& r = cons.rows[i];
+      const auto g = static_cast<std::size_t>(r.group);
+      if (r.kind == ConstraintKind::input || r.kind == ConstraintKind::input_rate)
+        sc.row(Index(i)) = Scalar(1) / w.input_scale(r.channel);
+      else if (r.kind != ConstraintKind::slack && r.group >= 0 && g < w.group_scale.size() &&
+               w.group_scale[g].size() > 0)
+        sc.row(Index(i)) = Scalar(1) / w.group_scale[g](r.channel);
+    }
+    return sc;
+  }
+  // The matrices as the solver sees them: S H S, D A S, A_eq S (copies without scaling).
+  static Matrix posed(const Matrix& A, const Vector& row, const Vector& col) {
+    Matrix S = A;
+    if (col.size() == 0) return S;
+    if (row.size() > 0) S = row.asDiagonal() * S;
+    S = S * col.asDiagonal();
+    return S;
+  }
   Controller(const Builder& constraints, const Matrix& Q, const Matrix& R,
              const SolverSettings& settings, Weights w)
       : model_(constraints.model()),
@@ -144,7 +183,9 @@ class Controller {
         R_(checked_weight(R, model_.inputs(), constraints.Nu(), "R", !w.semidefinite_R)),
         cost_(checked(condensed_cost(pred_, Q_, R_, model_.inputs()), w.hint)),
         cons_(constraints.build()),
-        solver_(qp_hessian(), cons_.A, cons_.A_eq, settings) {
+        scale_(make_scaling(w, cons_, constraints.model().inputs(), constraints.Nu())),
+        solver_(posed(qp_hessian(), scale_.col, scale_.col), posed(cons_.A, scale_.row, scale_.col),
+                posed(cons_.A_eq, Vector(), scale_.col), settings) {
     const Index m = model_.inputs(), p = model_.outputs(), Np = pred_.Np;
     F_r_target_ = Matrix::Zero(cost_.F_r.rows(), p);
     for (Index i = 0; i < Np; ++i) F_r_target_ += cost_.F_r.middleCols(i * p, p);
@@ -174,6 +215,11 @@ class Controller {
       ws_Rc_.resize(m, m);
       ws_ZtQ_.resize(cons_.decision_size, p);
       ws_H_.resize(cons_.variables(), cons_.variables());
+      if (scale_.on()) ws_Hs_.resize(cons_.variables(), cons_.variables());
+    }
+    if (scale_.on()) {
+      f_s_ = Vector::Zero(cons_.variables());
+      b_s_ = Vector::Zero(cons_.A.rows());
     }
   }
 
@@ -209,13 +255,22 @@ class Controller {
     cons_.rhs_into(xk_.data(), u_prev_.data(), b_.data(), used_.B_x, used_.B_u);
     if (beq_.size() > 0) cons_.eq_rhs_into(xk_.data(), beq_.data(), used_.B_eq_x);
     if (!rhs_meaningful()) return fallback(QpStatus::invalid_input);
-    status_ = solver_.solve(f_, b_, beq_);
+    if (scale_.on()) {  // the posed QP in ũ = u / s_u, scaled rows (Weights)
+      f_s_ = f_.cwiseProduct(scale_.col);
+      b_s_ = b_.cwiseProduct(scale_.row);
+      status_ = solver_.solve(f_s_, b_s_, beq_);
+    } else {
+      status_ = solver_.solve(f_, b_, beq_);
+    }
     const bool usable = status_ == QpStatus::optimal ||
                         (status_ == QpStatus::max_iterations &&
                          detail::usable_at_budget<Solver>::value && !detail::diverged(solver_));
     if (!usable || !detail::all_finite(solver_.solution()))
       return fallback(status_ == QpStatus::optimal ? QpStatus::invalid_input : status_);
-    U_ = solver_.solution().head(nU);
+    if (scale_.on())
+      U_ = solver_.solution().head(nU).cwiseProduct(scale_.col.head(nU));
+    else
+      U_ = solver_.solution().head(nU);
     slack_ = solver_.solution().tail(cons_.slacks());
     const auto& mu = solver_.multipliers();
     for (Index i = 0; i < active_.size(); ++i) active_(i) = mu(i) > Scalar(0) ? 1 : 0;
@@ -362,7 +417,12 @@ class Controller {
       Huu.noalias() += ws_ZtQ_.lazyProduct(Zj);
     }
     ws_H_.bottomRightCorner(ns, ns) = cons_.slack_l2.asDiagonal();
-    if (!solver_.update_hessian(ws_H_)) return false;
+    if (scale_.on()) {
+      ws_Hs_ = scale_.col.asDiagonal() * ws_H_ * scale_.col.asDiagonal();
+      if (!solver_.update_hessian(ws_Hs_)) return false;
+    } else if (!solver_.update_hessian(ws_H_)) {
+      return false;
+    }
     // Accepted: the weights (kept per step, or stacked if they were given so), H,
     // F_r = −Z'Q_p, F_x = Z'Q_p W = −F_r W and the target form of F_r.
     detail::stacked_weight_into<Scalar>(ws_Q_, p, Q_);
@@ -404,6 +464,10 @@ class Controller {
     mu_Phi_.resize(n, n);
     mu_Gamma_.resize(n, m);
     mu_C_.resize(model_.outputs(), n);
+    if (scale_.on()) {
+      mu_As_.resize(cons_.A.rows(), cons_.A.cols());
+      mu_Aeqs_.resize(cons_.A_eq.rows(), cons_.A_eq.cols());
+    }
   }
 
   /// \brief Replaces the prediction model online (LTV or adaptive MPC, a re-linearised plant):
@@ -477,7 +541,14 @@ class Controller {
     ws_H_.setZero();
     ws_H_.topLeftCorner(nU, nU) = mu_Hc_;
     ws_H_.bottomRightCorner(ns, ns) = cons_.slack_l2.asDiagonal();
-    if (!solver_.update_problem(ws_H_, mu_A_, mu_Aeq_)) return false;
+    if (scale_.on()) {
+      ws_Hs_ = scale_.col.asDiagonal() * ws_H_ * scale_.col.asDiagonal();
+      mu_As_ = scale_.row.asDiagonal() * mu_A_ * scale_.col.asDiagonal();
+      mu_Aeqs_ = mu_Aeq_ * scale_.col.asDiagonal();
+      if (!solver_.update_problem(ws_Hs_, mu_As_, mu_Aeqs_)) return false;
+    } else if (!solver_.update_problem(ws_H_, mu_A_, mu_Aeq_)) {
+      return false;
+    }
     predicted_outputs();  // Y of the last step, with the model it was solved with
     model_.assign(mu_Phi_, mu_Gamma_, mu_C_);
     pred_.W.swap(mu_W_);
@@ -524,7 +595,8 @@ class Controller {
     s += bytes_of(mu_Z_) + bytes_of(mu_Wg_) + bytes_of(mu_Zg_) + bytes_of(mu_cPhi_);
     s += bytes_of(mu_cPhi2_) + bytes_of(mu_markov_) + bytes_of(mu_A_) + bytes_of(mu_Aeq_);
     s += bytes_of(mu_Hc_) + bytes_of(mu_Fr_) + bytes_of(mu_Phi_) + bytes_of(mu_Gamma_);
-    s += bytes_of(mu_C_);
+    s += bytes_of(mu_C_) + bytes_of(ws_Hs_) + bytes_of(mu_As_) + bytes_of(mu_Aeqs_);
+    s += bytes_of(f_s_) + bytes_of(b_s_) + bytes_of(scale_.col) + bytes_of(scale_.row);
     return s + solver_.memory_bytes();
   }
 
@@ -559,6 +631,11 @@ class Controller {
   const Vector& b() const { return b_; }
   /// The linear term f of the last step's QP.
   const Vector& f() const { return f_; }
+  /// \brief The Hessian the QP solver factors: qp_hessian() in the posed variables [Ũ; ε],
+  /// S H S with S = diag(s_u per step, 1 per slack) when the QP is posed in scaled inputs ũ = u /
+  /// s_u (TrackingDesign::scale_factors, MATLAB's ScaleFactor); qp_hessian() itself otherwise.
+  /// U, the limits and every other accessor stay in the model's units.
+  Matrix posed_hessian() const { return posed(qp_hessian(), scale_.col, scale_.col); }
   /// The QP Hessian: blkdiag(R + Z'QZ, diag(l2)) over [U; ε].
   Matrix qp_hessian() const {
     const Index nU = cons_.decision_size, ns = cons_.slacks();
@@ -687,14 +764,19 @@ class Controller {
 
   // rhs_limit(): (1e-6/ε) L (see its comment).
   void set_rhs_limit() {
-    Scalar L = 0;
+    Scalar L = 0, L_posed = 0;
     for (Index i = 0; i < cons_.b0.size(); ++i)
-      if (std::isfinite(cons_.b0(i))) L = std::max(L, std::abs(cons_.b0(i)));
+      if (std::isfinite(cons_.b0(i))) {
+        L = std::max(L, std::abs(cons_.b0(i)));
+        if (scale_.on()) L_posed = std::max(L_posed, std::abs(scale_.row(i) * cons_.b0(i)));
+      }
     b_limit_ = L > Scalar(0) ? Scalar(1e-6) / Eigen::NumTraits<Scalar>::epsilon() * L
                              : std::numeric_limits<Scalar>::infinity();
     // b = limits − B_x x − …: exact only to the limits' scale (the exact solver widens each row's
-    // tolerance by primal_tolerance · L; see DualActiveSetSolver::set_rhs_scale).
-    if constexpr (std::is_same_v<Solver, DualActiveSetSolver<Scalar>>) solver_.set_rhs_scale(L);
+    // tolerance by primal_tolerance · L; see DualActiveSetSolver::set_rhs_scale), in the rows
+    // the solver sees.
+    if constexpr (std::is_same_v<Solver, DualActiveSetSolver<Scalar>>)
+      solver_.set_rhs_scale(scale_.on() ? L_posed : L);
   }
 
   // Whether this step's b (rows that exist: finite b0) and b_eq are finite and within
@@ -743,6 +825,7 @@ class Controller {
   Matrix Q_, R_;  // the weights as given: per step (p x p, m x m) or stacked (checked_weight)
   CondensedCost<Scalar, N> cost_;
   StackedConstraints<Scalar, N, M> cons_;
+  Scaling scale_;  // the posed QP's scaling (empty: none)
   Solver solver_;
   Matrix F_r_target_;
   // Columns of F_x, B_x, B_u, B_eq_x after which all are zero (detail::used_cols): the step's
@@ -772,6 +855,8 @@ class Controller {
   bool fallback_ = false;
   bool semidefinite_R_ = false;
   Matrix ws_Q_, ws_Qc_, ws_R_, ws_Rc_, ws_ZtQ_, ws_H_;  // update_weights() workspaces
+  Matrix ws_Hs_, mu_As_, mu_Aeqs_;  // the posed S H S, D A S, A_eq S (with scaling only)
+  Vector f_s_, b_s_;                // a step's f and b as posed (with scaling only)
   // update_model() workspaces (enable_model_updates()); swapped with the live matrices.
   Eigen::Matrix<Scalar, Dynamic, N> mu_W_, mu_Bx_, mu_Beqx_, mu_Fx_;
   Matrix mu_Z_, mu_Wg_, mu_Zg_, mu_cPhi_, mu_cPhi2_, mu_markov_, mu_A_, mu_Aeq_, mu_Hc_, mu_Fr_;

@@ -234,14 +234,17 @@ double benchmark_sink = 0;  // keeps the accessors' reads
 // the reference is unreachable or the steady input hits a limit), the Controller's step and the
 // estimator's time update, bad measurements, a measured-disturbance preview, an online limit
 // change, the target accessors after fused steps and a deferred prediction made when the estimate
-// is read — every step allocation-free, for each estimator.
+// is read — every step allocation-free, for each estimator, without and with scale factors (the
+// QP posed in scaled units).
 TEST(NoAllocation, TrackingMpcStepWithEveryEstimator) {
   const Eigen::MatrixXd Phi = dmpc_test::random_dynamics(4, 0.9);
   const Eigen::MatrixXd Gamma = dmpc_test::random_matrix(4, 2), C = dmpc_test::random_matrix(2, 4);
   const Eigen::MatrixXd Bv = dmpc_test::random_matrix(4, 1);
   const dmpc::DiscreteModel<double> model(Phi, Gamma, C);
-  for (int kind = 0; kind < 4; ++kind) {
+  for (int run = 0; run < 8; ++run) {
+    const int kind = run % 4;
     dmpc::TrackingDesign<double> d(model, 15, 4);
+    if (run >= 4) d.scale_factors(Eigen::Vector2d(2.0, 500.0), Eigen::Vector2d(3.0, 0.1));
     d.weights(Eigen::Vector2d(1.0, 2.0), Eigen::Vector2d(0.1, 0.1), Eigen::Vector2d(0.5, 0.5));
     const dmpc::LimitHandle hu = d.input_limits(-0.5, 0.5);
     d.rate_limits(-0.2, 0.2);
@@ -294,45 +297,48 @@ TEST(NoAllocation, TrackingMpcStepWithEveryEstimator) {
         x.swap(xn);
       }
     });
-    EXPECT_EQ(n, 0) << "estimator kind " << kind;
+    EXPECT_EQ(n, 0) << "estimator kind " << kind << (run >= 4 ? ", scaled" : "");
     EXPECT_EQ(mpc.target_status(), dmpc::TargetStatus::unreachable) << kind;
   }
 }
 
 // Adaptive MPC on the tracking layer: TrackingMpc::update_model (model and operating point)
 // between steps with the time-varying Kalman filter, allocation-free after
-// enable_model_updates().
+// enable_model_updates(), without and with scale factors.
 TEST(NoAllocation, TrackingUpdateModel) {
   const Eigen::MatrixXd Phi = dmpc_test::random_dynamics(3, 0.9);
   const Eigen::MatrixXd Gamma = dmpc_test::random_matrix(3, 2), C = dmpc_test::random_matrix(2, 3);
-  dmpc::TrackingDesign<double> d(dmpc::DiscreteModel<double>(Phi, Gamma, C), 10, 3);
-  d.input_limits(-1.0, 1.0);
-  d.rate_limits(-0.5, 0.5);
-  d.output_limits(-3.0, 3.0);
-  d.time_varying_kalman(0.01 * Eigen::MatrixXd::Identity(5, 5),
-                        0.1 * Eigen::MatrixXd::Identity(2, 2), Eigen::MatrixXd::Identity(5, 5));
-  dmpc::TrackingMpc<double> mpc(d);
-  mpc.enable_model_updates();
-  Eigen::MatrixXd Phi_k = Phi;
-  Eigen::VectorXd x = Eigen::VectorXd::Zero(3), xn = x, y = Eigen::VectorXd::Zero(2),
-                  xop = Eigen::VectorXd::Zero(3), uop = Eigen::VectorXd::Zero(2),
-                  yop = Eigen::VectorXd::Zero(2), fop = Eigen::VectorXd::Zero(3);
-  const Eigen::VectorXd r = Eigen::VectorXd::Constant(2, 0.5);
-  int updated = 0;
-  const long n = allocations_in([&] {
-    for (int k = 0; k < 30; ++k) {
-      Phi_k(0, 0) = Phi(0, 0) * (1.0 + 0.005 * k);
-      xop(0) = 0.01 * k;
-      updated += mpc.update_model(Phi_k, Gamma, C, xop, uop, yop, fop);
-      y.noalias() = C * x;
-      mpc.step(y, r);
-      xn.noalias() = Phi * x;
-      xn.noalias() += Gamma * mpc.input();
-      x.swap(xn);
-    }
-  });
-  EXPECT_EQ(n, 0);
-  EXPECT_EQ(updated, 30);
+  for (int scaled = 0; scaled < 2; ++scaled) {
+    dmpc::TrackingDesign<double> d(dmpc::DiscreteModel<double>(Phi, Gamma, C), 10, 3);
+    if (scaled) d.scale_factors(Eigen::Vector2d(2.0, 500.0), Eigen::Vector2d(3.0, 0.1));
+    d.input_limits(-1.0, 1.0);
+    d.rate_limits(-0.5, 0.5);
+    d.output_limits(-3.0, 3.0);
+    d.time_varying_kalman(0.01 * Eigen::MatrixXd::Identity(5, 5),
+                          0.1 * Eigen::MatrixXd::Identity(2, 2), Eigen::MatrixXd::Identity(5, 5));
+    dmpc::TrackingMpc<double> mpc(d);
+    mpc.enable_model_updates();
+    Eigen::MatrixXd Phi_k = Phi;
+    Eigen::VectorXd x = Eigen::VectorXd::Zero(3), xn = x, y = Eigen::VectorXd::Zero(2),
+                    xop = Eigen::VectorXd::Zero(3), uop = Eigen::VectorXd::Zero(2),
+                    yop = Eigen::VectorXd::Zero(2), fop = Eigen::VectorXd::Zero(3);
+    const Eigen::VectorXd r = Eigen::VectorXd::Constant(2, 0.5);
+    int updated = 0;
+    const long n = allocations_in([&] {
+      for (int k = 0; k < 30; ++k) {
+        Phi_k(0, 0) = Phi(0, 0) * (1.0 + 0.005 * k);
+        xop(0) = 0.01 * k;
+        updated += mpc.update_model(Phi_k, Gamma, C, xop, uop, yop, fop);
+        y.noalias() = C * x;
+        mpc.step(y, r);
+        xn.noalias() = Phi * x;
+        xn.noalias() += Gamma * mpc.input();
+        x.swap(xn);
+      }
+    });
+    EXPECT_EQ(n, 0) << scaled;
+    EXPECT_EQ(updated, 30) << scaled;
+  }
 }
 
 // Online model and weight changes (LTV / adaptive MPC): update_model and update_weights between

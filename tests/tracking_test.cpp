@@ -1012,4 +1012,151 @@ TEST(DelayStates, DelayLineWithoutNoiseRejectsAnInputDisturbanceFaster) {
   EXPECT_LT(iae_shift, 0.98 * iae_unit);
 }
 
+// Issue 32 item 3: scale factors (MATLAB's ScaleFactor) pose the inner QP in ũ = u / s_u.
+namespace {
+double condition_number(const MatrixXd& H) {
+  const VectorXd sv = Eigen::JacobiSVD<MatrixXd>(H).singularValues();
+  return sv(0) / sv(sv.size() - 1);
+}
+// A 2-input, 2-output plant that is well scaled in ũ = u / s_u, ỹ = y / s_y, given in
+// engineering units (Γ = Γ̃ diag(s_u)⁻¹ by columns, C = diag(s_y) C̃) with weights and limits
+// that mean the same in each channel: inputs differ in units by 1e3, outputs by 1e2.
+struct BadlyScaled {
+  VectorXd su = (VectorXd(2) << 1.0, 1e3).finished(), sy = (VectorXd(2) << 1.0, 1e2).finished();
+  MatrixXd Phi = (MatrixXd(3, 3) << 0.9, 0.1, 0.0, 0.0, 0.8, 0.1, 0.0, 0.0, 0.7).finished();
+  MatrixXd Gamma, C;
+  BadlyScaled() {
+    const MatrixXd Gt = (MatrixXd(3, 2) << 0.1, 0.0, 0.05, 0.2, 0.0, 0.3).finished();
+    const MatrixXd Ct = (MatrixXd(2, 3) << 1.0, 0.0, 0.5, 0.0, 1.0, 1.0).finished();
+    Gamma = Gt;
+    C = Ct;
+    for (Index j = 0; j < 2; ++j) Gamma.col(j) /= su(j);
+    for (Index i = 0; i < 2; ++i) C.row(i) *= sy(i);
+  }
+  // variant 0: the default steady Kalman filter (the gain maps), 1: the time-varying filter (the
+  // fused and the general step without them).
+  Design design(bool scaled, int variant = 0) const {
+    Design d(dmpc::DiscreteModel<double>(Phi, Gamma, C), 20, 4);
+    const VectorXd qy = sy.cwiseInverse().cwiseAbs2(), rdu = 0.1 * su.cwiseInverse().cwiseAbs2();
+    d.weights(MatrixXd(qy.asDiagonal()), MatrixXd::Zero(2, 2), MatrixXd(rdu.asDiagonal()));
+    d.input_limits(VectorXd(-0.8 * su), VectorXd(0.8 * su));
+    d.rate_limits(VectorXd(-0.3 * su), VectorXd(0.3 * su));
+    d.output_limits(VectorXd(-2.0 * sy), VectorXd(1.05 * sy));
+    if (scaled) d.scale_factors(su, sy);
+    if (variant == 1)
+      d.time_varying_kalman(MatrixXd::Identity(5, 5), MatrixXd::Identity(2, 2),
+                            MatrixXd::Identity(5, 5));
+    return d;
+  }
+};
+}  // namespace
+
+// The scaled design applies the same inputs as the unscaled one over a closed loop with input,
+// rate and output limits active, within the hard input limits in engineering units, while the
+// Hessian the solver factors is far better conditioned.
+TEST(ScaleFactors, SameInputsBetterConditionedQp) {
+  for (int variant = 0; variant < 3; ++variant) {
+    SCOPED_TRACE(variant);
+    const BadlyScaled plant;
+    Tracking raw(plant.design(false, variant % 2)), scaled(plant.design(true, variant % 2));
+    const double c_raw = condition_number(raw.controller().posed_hessian());
+    const double c_scaled = condition_number(scaled.controller().posed_hessian());
+    std::printf("cond(H): unscaled %.3g, scaled %.3g (ratio %.3g)\n", c_raw, c_scaled,
+                c_raw / c_scaled);
+    EXPECT_EQ(raw.controller().qp_hessian(), raw.controller().posed_hessian());
+    EXPECT_GE(c_raw / c_scaled, 1e4);
+    VectorXd x = VectorXd::Zero(3);
+    const VectorXd d_in = (VectorXd(2) << 0.05, -20.0).finished();  // unmeasured, engineering units
+    int active_u = 0, active_y = 0;
+    double worst = 0;
+    for (int k = 0; k < 120; ++k) {
+      const VectorXd y = plant.C * x;
+      VectorXd r = k < 60 ? VectorXd(1.0 * plant.sy) : VectorXd(-0.6 * plant.sy);
+      if (variant == 2) r = r.replicate(20, 1).eval();  // a preview: the general step
+      ASSERT_EQ(raw.step(y, r), dmpc::QpStatus::optimal) << k;
+      ASSERT_EQ(scaled.step(y, r), dmpc::QpStatus::optimal) << k;
+      const VectorXd &u = scaled.input(), &u0 = raw.input();
+      for (Index j = 0; j < 2; ++j) {
+        const double rel = std::abs(u(j) - u0(j)) / plant.su(j);
+        worst = std::max(worst, rel);
+        ASSERT_LE(std::abs(u(j)), 0.8 * plant.su(j)) << "step " << k;  // hard limits, eng. units
+        if (std::abs(u(j)) > 0.8 * plant.su(j) - 1e-9 * plant.su(j)) ++active_u;
+      }
+      const VectorXd Y = scaled.controller().predicted_outputs();
+      const VectorXd Y0 = raw.controller().predicted_outputs();
+      const VectorXd out_scale =
+          (VectorXd(6) << plant.sy, plant.su, plant.su).finished();  // y, u, Δu
+      EXPECT_LT(((Y - Y0).array() / out_scale.replicate(20, 1).array()).abs().maxCoeff(), 1e-7);
+      const auto& rows = scaled.controller().constraints().rows;
+      for (std::size_t i = 0; i < rows.size(); ++i)
+        if (rows[i].kind == dmpc::ConstraintKind::auxiliary &&
+            scaled.controller().active_constraints()(Index(i)))
+          ++active_y;
+      EXPECT_LT((scaled.target_input() - raw.target_input()).cwiseQuotient(plant.su).norm(), 1e-9);
+      x = plant.Phi * x + plant.Gamma * (u + (k >= 30 ? d_in : VectorXd::Zero(2)));
+    }
+    std::printf(
+        "largest |u - u_unscaled| / s_u = %.3g; at the input limit %d, active output rows %d\n",
+        worst, active_u, active_y);
+    EXPECT_LT(worst, 1e-8);
+    EXPECT_GT(active_u, 0);  // the input and output limits were active
+    EXPECT_GT(active_y, 0);
+  }
+}
+
+TEST(ScaleFactors, BadScaleFactorsAreRejectedByName) {
+  const BadlyScaled plant;
+  Design d = plant.design(false);
+  const VectorXd good = VectorXd::Ones(2);
+  auto message = [&](const VectorXd& su, const VectorXd& sy) {
+    return what_of([&] { d.scale_factors(su, sy); });
+  };
+  const std::string wrong = message(VectorXd::Ones(3), good);
+  EXPECT_NE(wrong.find("scale_factors: su: expected 2 entries"), std::string::npos) << wrong;
+  EXPECT_NE(message(good, VectorXd::Ones(1)).find("scale_factors: sy: expected 2 entries"),
+            std::string::npos);
+  for (const double bad : {0.0, -1.0, std::nan(""), std::numeric_limits<double>::infinity()}) {
+    const VectorXd b = (VectorXd(2) << 1.0, bad).finished();
+    const std::string mu = message(b, good), my = message(good, b);
+    EXPECT_NE(mu.find("scale_factors: su(1) ="), std::string::npos) << mu;
+    EXPECT_NE(mu.find("expected 2 finite entries > 0"), std::string::npos) << mu;
+    EXPECT_NE(my.find("scale_factors: sy(1) ="), std::string::npos) << my;
+  }
+  EXPECT_EQ(message(good, good), "no exception");
+}
+
+// Online changes keep the scaling: after update_weights() and update_model() (weights and model
+// in engineering units) the scaled design still applies the unscaled one's inputs.
+TEST(ScaleFactors, UpdateWeightsAndModelKeepTheScaling) {
+  const BadlyScaled plant;
+  Tracking raw(plant.design(false, 1)), scaled(plant.design(true, 1));
+  raw.enable_model_updates();
+  scaled.enable_model_updates();
+  VectorXd x = VectorXd::Zero(3);
+  double worst = 0;
+  for (int k = 0; k < 90; ++k) {
+    if (k == 30) {
+      const VectorXd qy = 2.0 * plant.sy.cwiseInverse().cwiseAbs2();
+      const VectorXd rdu = 0.05 * plant.su.cwiseInverse().cwiseAbs2();
+      const MatrixXd Q = qy.asDiagonal(), Ru = MatrixXd::Zero(2, 2), Rdu = rdu.asDiagonal();
+      ASSERT_TRUE(raw.update_weights(Q, Ru, Rdu));
+      ASSERT_TRUE(scaled.update_weights(Q, Ru, Rdu));
+    }
+    if (k == 60) {
+      const MatrixXd Phi2 = 1.02 * plant.Phi;
+      ASSERT_TRUE(raw.update_model(Phi2, plant.Gamma, plant.C));
+      ASSERT_TRUE(scaled.update_model(Phi2, plant.Gamma, plant.C));
+    }
+    const VectorXd r = (k / 15) % 2 == 0 ? VectorXd(1.0 * plant.sy) : VectorXd(-0.6 * plant.sy);
+    ASSERT_EQ(raw.step(plant.C * x, r), dmpc::QpStatus::optimal) << k;
+    ASSERT_EQ(scaled.step(plant.C * x, r), dmpc::QpStatus::optimal) << k;
+    worst = std::max(worst, (scaled.input() - raw.input()).cwiseQuotient(plant.su).norm());
+    x = plant.Phi * x + plant.Gamma * scaled.input();
+  }
+  EXPECT_LT(worst, 1e-8);
+  EXPECT_GE(condition_number(raw.controller().posed_hessian()) /
+                condition_number(scaled.controller().posed_hessian()),
+            1e4);
+}
+
 }  // namespace

@@ -97,7 +97,9 @@ inline const char* to_string(TargetStatus s) {
 /// defaults but for the delay states (MATLAB's default filter draws its white noise through the
 /// disturbance and noise models' inputs, not on each plant state, so the delay states its
 /// absorbDelay adds carry none of their own either). TrackingMpc::process_noise() returns the W
-/// in use. Without delay states W = I, as before.
+/// in use. Without delay states W = I, as before. No scale factors: scale_factors(s_u, s_y)
+/// (MATLAB's MV/OV ScaleFactor) poses the inner QP in ũ = u / s_u with output-limit rows in
+/// y / s_y for a badly scaled plant, while everything given and read stays in engineering units.
 template <typename Scalar = double>
 class TrackingDesign {
  public:
@@ -319,6 +321,28 @@ class TrackingDesign {
     return *this;
   }
 
+  /// \brief Scale factors per input s_u (m entries) and per output s_y (p entries), finite and
+  /// > 0 (MATLAB's `MV(j).ScaleFactor`, `OV(i).ScaleFactor`; typically each variable's span):
+  /// the inner QP is posed in ũ = u / s_u — H's, A's and f's columns scaled by s_u — with the
+  /// rows of input and rate limits divided by their channel's s_u and those of output limits by
+  /// s_y, so that a plant whose variables differ in units by orders of magnitude gets a
+  /// well-conditioned QP. Only the QP's conditioning changes: weights, limits, references,
+  /// measurements, input(), the target, predictions and the estimator stay in engineering
+  /// units, and the input applied is the one without scaling (to rounding). Unlike MATLAB,
+  /// whose weights act on the scaled variables, the weights here are in engineering units (a
+  /// MATLAB weight w with scale factor s is w / s here, squared in Q_y, R_u, R_Δu). The target
+  /// QP is not rescaled. Default: none (all ones behaves identically).
+  /// \throws std::invalid_argument naming `su` or `sy` and its expected size on a wrong size, a
+  /// non-finite or a non-positive entry
+  template <typename DU, typename DY>
+  TrackingDesign& scale_factors(const Eigen::MatrixBase<DU>& su, const Eigen::MatrixBase<DY>& sy) {
+    check_scale(su, inputs(), "su");
+    check_scale(sy, outputs(), "sy");
+    su_ = su;
+    sy_ = sy;
+    return *this;
+  }
+
   /// Adds the terminal cost ½ (z_Np − z_s)' P (z_Np − z_s) with P from dare() (the infinite-
   /// horizon cost of the unconstrained LQ problem beyond the horizon): the usual way to nominal
   /// stability beside the reference text's terminal equality (Theorem 1).
@@ -356,6 +380,17 @@ class TrackingDesign {
     detail::check_finite(v, detail::cat("TrackingDesign: ", name));
     dst = v;
   }
+  template <typename D>
+  static void check_scale(const Eigen::MatrixBase<D>& s, Index size, const char* name) {
+    detail::require((s.cols() == 1 || s.rows() == 1) && s.size() == size,
+                    detail::cat("TrackingDesign: scale_factors: ", name, ": expected ", size,
+                                " entries (one per ", name[1] == 'u' ? "input" : "output",
+                                "), got ", s.rows(), " x ", s.cols()));
+    for (Index i = 0; i < size; ++i)
+      detail::require(std::isfinite(s(i)) && s(i) > Scalar(0),
+                      detail::cat("TrackingDesign: scale_factors: ", name, "(", i, ") = ", s(i),
+                                  ": expected ", size, " finite entries > 0"));
+  }
   static Matrix weight(const Matrix& W, Index size, const char* name) {
     Matrix S = W;
     if ((W.cols() == 1 && W.rows() == size && size > 1) || (W.rows() == 1 && W.cols() == size))
@@ -382,6 +417,7 @@ class TrackingDesign {
       factory_;
   std::shared_ptr<StateEstimator<Scalar>> custom_;
   bool terminal_ = false;
+  Vector su_, sy_;  // scale_factors() (empty: none)
 };
 
 /// \brief Offset-free tracking MPC from measured output to applied input (see the file
@@ -951,6 +987,12 @@ class TrackingMpc {
       }
     }
     typename Inner::Weights w;
+    if (d.su_.size() > 0) {  // scale_factors(): inputs by s_u, output-limit rows by s_y
+      w.input_scale = d.su_;
+      w.group_scale.resize(d.decls_.size());
+      for (std::size_t g = 0; g < d.decls_.size(); ++g)
+        if (d.decls_[g].kind == Design::Kind::output) w.group_scale[g] = d.sy_;
+    }
     w.semidefinite_R = true;
     w.hint =
         "the tracking QP is not strictly convex: raise the input-rate weight R_du (MATLAB's "

@@ -329,9 +329,9 @@ class TrackingDesign {
   /// well-conditioned QP. Only the QP's conditioning changes: weights, limits, references,
   /// measurements, input(), the target, predictions and the estimator stay in engineering
   /// units, and the input applied is the one without scaling (to rounding). Unlike MATLAB,
-  /// whose weights act on the scaled variables, the weights here are in engineering units (a
-  /// MATLAB weight w with scale factor s is w / s here, squared in Q_y, R_u, R_Δu). The target
-  /// QP is not rescaled. Default: none (all ones behaves identically).
+  /// whose weights act on the scaled variables, the weights here are in engineering units
+  /// (MATLAB's output term (w (r − y) / s)² is Q_y = (w/s)² here, likewise for the inputs). The
+  /// target QP is not rescaled. Default: none (all ones behaves identically).
   /// \throws std::invalid_argument naming `su` or `sy` and its expected size on a wrong size, a
   /// non-finite or a non-positive entry
   template <typename DU, typename DY>

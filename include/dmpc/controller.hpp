@@ -600,7 +600,8 @@ class Controller {
     return s + solver_.memory_bytes();
   }
 
-  /// The solver (its multipliers, settings and diagnostics).
+  /// The solver (its multipliers, settings and diagnostics). It solves the posed QP: with a
+  /// scaling (see posed_hessian()) its solution is [Ũ; ε], Ũ = U / s_u per step.
   const Solver& solver() const { return solver_; }
   /// Mutable access to the solver (e.g. to reset its warm start).
   Solver& solver() { return solver_; }
@@ -629,7 +630,8 @@ class Controller {
   const StackedConstraints<Scalar, N, M>& constraints() const { return cons_; }
   /// The stacked right-hand side b of the last step (b0 + B_x x + B_u u[k−1]).
   const Vector& b() const { return b_; }
-  /// The linear term f of the last step's QP.
+  /// The linear term f of the last step's QP, over [U; ε] (in the model's units also when the
+  /// QP is posed scaled: the solver gets S f, see posed_hessian()).
   const Vector& f() const { return f_; }
   /// \brief The Hessian the QP solver factors: qp_hessian() in the posed variables [Ũ; ε],
   /// S H S with S = diag(s_u per step, 1 per slack) when the QP is posed in scaled inputs ũ = u /

@@ -331,7 +331,9 @@ class TrackingDesign {
   /// units, and the input applied is the one without scaling (to rounding). Unlike MATLAB,
   /// whose weights act on the scaled variables, the weights here are in engineering units
   /// (MATLAB's output term (w (r − y) / s)² is Q_y = (w/s)² here, likewise for the inputs). The
-  /// target QP is not rescaled. Default: none (all ones behaves identically).
+  /// target QP is not rescaled. controller().posed_hessian() and controller().solver() show the
+  /// posed QP (its solution is ũ); every other accessor is in engineering units. Default: none
+  /// (all ones behaves identically).
   /// \throws std::invalid_argument naming `su` or `sy` and its expected size on a wrong size, a
   /// non-finite or a non-positive entry
   template <typename DU, typename DY>

@@ -1034,14 +1034,17 @@ struct BadlyScaled {
     for (Index i = 0; i < 2; ++i) C.row(i) *= sy(i);
   }
   // variant 0: the default steady Kalman filter (the gain maps), 1: the time-varying filter (the
-  // fused and the general step without them).
+  // fused and the general step without them), 3: soft output limits (one slack for both
+  // channels, whose rows the scaling divides by different s_y).
   Design design(bool scaled, int variant = 0) const {
     Design d(dmpc::DiscreteModel<double>(Phi, Gamma, C), 20, 4);
     const VectorXd qy = sy.cwiseInverse().cwiseAbs2(), rdu = 0.1 * su.cwiseInverse().cwiseAbs2();
     d.weights(MatrixXd(qy.asDiagonal()), MatrixXd::Zero(2, 2), MatrixXd(rdu.asDiagonal()));
     d.input_limits(VectorXd(-0.8 * su), VectorXd(0.8 * su));
     d.rate_limits(VectorXd(-0.3 * su), VectorXd(0.3 * su));
-    d.output_limits(VectorXd(-2.0 * sy), VectorXd(1.05 * sy));
+    const dmpc::Soft<double> soft{10.0, 1.0};
+    d.output_limits(VectorXd(-2.0 * sy), VectorXd(1.05 * sy), dmpc::Horizon::all,
+                    variant == 3 ? &soft : nullptr);
     if (scaled) d.scale_factors(su, sy);
     if (variant == 1)
       d.time_varying_kalman(MatrixXd::Identity(5, 5), MatrixXd::Identity(2, 2),
@@ -1055,10 +1058,11 @@ struct BadlyScaled {
 // rate and output limits active, within the hard input limits in engineering units, while the
 // Hessian the solver factors is far better conditioned.
 TEST(ScaleFactors, SameInputsBetterConditionedQp) {
-  for (int variant = 0; variant < 3; ++variant) {
+  for (int variant = 0; variant < 4; ++variant) {
     SCOPED_TRACE(variant);
     const BadlyScaled plant;
-    Tracking raw(plant.design(false, variant % 2)), scaled(plant.design(true, variant % 2));
+    const int kind = variant == 2 ? 0 : variant;  // 2: the default design with a preview
+    Tracking raw(plant.design(false, kind)), scaled(plant.design(true, kind));
     const double c_raw = condition_number(raw.controller().posed_hessian());
     const double c_scaled = condition_number(scaled.controller().posed_hessian());
     std::printf("cond(H): unscaled %.3g, scaled %.3g (ratio %.3g)\n", c_raw, c_scaled,

@@ -12,6 +12,7 @@
 // clang-format off
 #include "dmpc/types.hpp"
 #include "dmpc/model.hpp"
+#include "dmpc/delay_states.hpp"
 #include "dmpc/state_space.hpp"
 #include "dmpc/transfer_function.hpp"
 #include "dmpc/prediction.hpp"

@@ -29,6 +29,7 @@
 
 #include "dmpc/constraints.hpp"
 #include "dmpc/controller.hpp"
+#include "dmpc/delay_states.hpp"
 #include "dmpc/detail/check.hpp"
 #include "dmpc/detail/linalg.hpp"
 #include "dmpc/estimation.hpp"
@@ -90,8 +91,15 @@ inline const char* to_string(TargetStatus s) {
 /// \endcode
 /// Defaults: Q_y = I, R_u = 0, R_Δu = 0.1 I (MATLAB MPC Toolbox's OV, MV and MVRate weights);
 /// an integrating output disturbance per output; a steady-state Kalman filter with unit process
-/// noise on every augmented state (G = I, W = I) and unit measurement noise (V = I), as
-/// ModelPredictiveControl.jl's defaults.
+/// noise (G = I, W diagonal) on every augmented state except the plant's shift registers — the
+/// delay lines x_i⁺ = x_l or x_i⁺ = u_j of a model with dead time (shift_register_states()),
+/// which are exact and get 0 — and unit measurement noise (V = I), as ModelPredictiveControl.jl's
+/// defaults but for the delay states (MATLAB's default filter draws its white noise through the
+/// disturbance and noise models' inputs, not on each plant state, so the delay states its
+/// absorbDelay adds carry none of their own either). TrackingMpc::process_noise() returns the W
+/// in use. Without delay states W = I, as before. No scale factors: scale_factors(s_u, s_y)
+/// (MATLAB's MV/OV ScaleFactor) poses the inner QP in ũ = u / s_u with output-limit rows in
+/// y / s_y for a badly scaled plant, while everything given and read stays in engineering units.
 template <typename Scalar = double>
 class TrackingDesign {
  public:
@@ -249,7 +257,8 @@ class TrackingDesign {
 
   /// \brief Steady-state Kalman filter (default) with process-noise covariance W on the
   /// augmented state [x; d] (n + n_d square, ⪰ 0, entering directly: G = I), measurement-noise
-  /// covariance V (p x p, ≻ 0) and optional cross-covariance N ((n + n_d) x p).
+  /// covariance V (p x p, ≻ 0) and optional cross-covariance N ((n + n_d) x p). Without this
+  /// call W is the default of the class comment (I but 0 on shift-register states).
   template <typename DW, typename DV>
   TrackingDesign& kalman(const Eigen::MatrixBase<DW>& W, const Eigen::MatrixBase<DV>& V) {
     est_ = EstimatorKind::steady_kalman;
@@ -312,6 +321,30 @@ class TrackingDesign {
     return *this;
   }
 
+  /// \brief Scale factors per input s_u (m entries) and per output s_y (p entries), finite and
+  /// > 0 (MATLAB's `MV(j).ScaleFactor`, `OV(i).ScaleFactor`; typically each variable's span):
+  /// the inner QP is posed in ũ = u / s_u — H's, A's and f's columns scaled by s_u — with the
+  /// rows of input and rate limits divided by their channel's s_u and those of output limits by
+  /// s_y, so that a plant whose variables differ in units by orders of magnitude gets a
+  /// well-conditioned QP. Only the QP's conditioning changes: weights, limits, references,
+  /// measurements, input(), the target, predictions and the estimator stay in engineering
+  /// units, and the input applied is the one without scaling (to rounding). Unlike MATLAB,
+  /// whose weights act on the scaled variables, the weights here are in engineering units
+  /// (MATLAB's output term (w (r − y) / s)² is Q_y = (w/s)² here, likewise for the inputs). The
+  /// target QP is not rescaled. controller().posed_hessian() and controller().solver() show the
+  /// posed QP (its solution is ũ); every other accessor is in engineering units. Default: none
+  /// (all ones behaves identically).
+  /// \throws std::invalid_argument naming `su` or `sy` and its expected size on a wrong size, a
+  /// non-finite or a non-positive entry
+  template <typename DU, typename DY>
+  TrackingDesign& scale_factors(const Eigen::MatrixBase<DU>& su, const Eigen::MatrixBase<DY>& sy) {
+    check_scale(su, inputs(), "su");
+    check_scale(sy, outputs(), "sy");
+    su_ = su;
+    sy_ = sy;
+    return *this;
+  }
+
   /// Adds the terminal cost ½ (z_Np − z_s)' P (z_Np − z_s) with P from dare() (the infinite-
   /// horizon cost of the unconstrained LQ problem beyond the horizon): the usual way to nominal
   /// stability beside the reference text's terminal equality (Theorem 1).
@@ -349,6 +382,17 @@ class TrackingDesign {
     detail::check_finite(v, detail::cat("TrackingDesign: ", name));
     dst = v;
   }
+  template <typename D>
+  static void check_scale(const Eigen::MatrixBase<D>& s, Index size, const char* name) {
+    detail::require((s.cols() == 1 || s.rows() == 1) && s.size() == size,
+                    detail::cat("TrackingDesign: scale_factors: ", name, ": expected ", size,
+                                " entries (one per ", name[1] == 'u' ? "input" : "output",
+                                "), got ", s.rows(), " x ", s.cols()));
+    for (Index i = 0; i < size; ++i)
+      detail::require(std::isfinite(s(i)) && s(i) > Scalar(0),
+                      detail::cat("TrackingDesign: scale_factors: ", name, "(", i, ") = ", s(i),
+                                  ": expected ", size, " finite entries > 0"));
+  }
   static Matrix weight(const Matrix& W, Index size, const char* name) {
     Matrix S = W;
     if ((W.cols() == 1 && W.rows() == size && size > 1) || (W.rows() == 1 && W.cols() == size))
@@ -375,6 +419,7 @@ class TrackingDesign {
       factory_;
   std::shared_ptr<StateEstimator<Scalar>> custom_;
   bool terminal_ = false;
+  Vector su_, sy_;  // scale_factors() (empty: none)
 };
 
 /// \brief Offset-free tracking MPC from measured output to applied input (see the file
@@ -471,6 +516,13 @@ class TrackingMpc {
   const Matrix& B_d() const { return Bd_; }
   /// C_d (p x n_d) of the disturbance model.
   const Matrix& C_d() const { return Cd_; }
+  /// \brief The process-noise covariance W on the augmented state [x; d] ((n + n_d) square,
+  /// G = I) the estimator was built with: the design's kalman() / time_varying_kalman() W, else
+  /// the default — 1 on the diagonal except 0 on the plant's shift registers
+  /// (shift_register_states() of Φ, Γ: exact delayed copies carry no noise; the disturbance
+  /// states always carry it). A Luenberger, custom or (without disturbance states) measured-state
+  /// estimator does not use it.
+  const Matrix& process_noise() const { return W_; }
   /// Terminal weight P (empty without terminal_cost()).
   const Matrix& terminal_weight() const { return P_term_; }
   /// Number of disturbance states n_d.
@@ -637,6 +689,7 @@ class TrackingMpc {
   struct Prepared {
     Index n, m, p, nd, nv, nw, nz, q;
     Matrix Bd, Cd, Phi_e, Gamma_e, C_e, Phi_z, Gamma_z, C_z, Qz, P_term;
+    Matrix W;  // the estimator's process noise on [x; d] (process_noise())
     Vector c_x, c_y;
     bool state_measured;
     bool bd_is_gamma = false;  // an input disturbance model: B_d follows Γ in update_model()
@@ -700,6 +753,14 @@ class TrackingMpc {
       if (nv > 0) Gamma_e.block(0, m, n, nv) = d.Bv_;
       C_e.resize(pe, n + nd);
       C_e << Cm, Cdm;
+      // Process noise: the design's W, else 1 on every augmented state but the plant's shift
+      // registers (exact delayed copies: shift_register_states()).
+      if (d.W_.size() > 0) {
+        W = d.W_;
+      } else {
+        W = Matrix::Identity(n + nd, n + nd);
+        for (const Index i : shift_register_states(d.Phi_, d.Gamma_)) W(i, i) = 0;
+      }
       // Prediction model on z = [x; d; w; u_prev; u_pp; 1].
       const Index iw = n + nd, iu = iw + nw, iup = iu + m, i1 = iup + m;
       nz = i1 + 1;
@@ -815,6 +876,7 @@ class TrackingMpc {
         x_op_(d.x_op_),
         u_op_(d.u_op_),
         P_term_(pr.P_term),
+        W_(pr.W),
         est_model_(pr.Phi_e, pr.Gamma_e, pr.C_e, d.h_),
         est_(make_estimator(d, pr)),
         ctrl_(make_controller(d, pr, settings)),
@@ -858,7 +920,7 @@ class TrackingMpc {
     const Index ne = pr.n + pr.nd, pe = pr.C_e.rows();
     std::unique_ptr<StateEstimator<Scalar>> e;
     try {
-      const Matrix W = d.W_.size() ? d.W_ : Matrix(Matrix::Identity(ne, ne));
+      const Matrix& W = pr.W;
       const Matrix V = d.V_.size() ? d.V_ : Matrix(Matrix::Identity(pe, pe));
       const Matrix G = Matrix::Identity(ne, ne);
       switch (d.est_) {
@@ -927,6 +989,12 @@ class TrackingMpc {
       }
     }
     typename Inner::Weights w;
+    if (d.su_.size() > 0) {  // scale_factors(): inputs by s_u, output-limit rows by s_y
+      w.input_scale = d.su_;
+      w.group_scale.resize(d.decls_.size());
+      for (std::size_t g = 0; g < d.decls_.size(); ++g)
+        if (d.decls_[g].kind == Design::Kind::output) w.group_scale[g] = d.sy_;
+    }
     w.semidefinite_R = true;
     w.hint =
         "the tracking QP is not strictly convex: raise the input-rate weight R_du (MATLAB's "
@@ -1598,6 +1666,7 @@ class TrackingMpc {
   Matrix Qy_;
   Vector x_op_, u_op_;
   Matrix P_term_;
+  Matrix W_;  // process_noise()
   DiscreteModel<Scalar> est_model_;
   std::unique_ptr<StateEstimator<Scalar>> est_;
   Inner ctrl_;

@@ -1,7 +1,7 @@
 # Example programs, one per seed problem. Each takes `--out DIR` and writes its CSVs there.
 set(DMPC_EXAMPLES pp01 pp02 pp03 pp04 pp05 pp06 pp07 pp08 pp09 pp10 example1_two_state
     example2_wang example3_wang_continuous example4_robot example5_offset_free
-    example6_quadruple_tank)
+    example6_quadruple_tank example7_wood_berry)
 set(DMPC_EXAMPLES_OUT ${CMAKE_CURRENT_BINARY_DIR}/out CACHE PATH "Where run_examples writes CSVs")
 
 set(_run_commands)

@@ -14,7 +14,8 @@ set(DMPC_FIGURES
     fig_robot_timeseries
     fig_example2_lagrangian_vs_exact
     fig_example5_offset_free
-    fig_example6_quadruple_tank)
+    fig_example6_quadruple_tank
+    fig_example7_wood_berry)
 # Animated GIFs (gnuplot's gif terminal, libgd).
 set(DMPC_ANIMATIONS
     robot_animation)
@@ -57,7 +58,7 @@ if(GNUPLOT_EXECUTABLE AND DMPC_BUILD_TESTS)
   # Run after the example tests that write the CSVs when they are part of the same ctest run
   # (ctest ignores names it does not know; `ctest -R figures` alone uses whatever CSVs exist).
   set_tests_properties(figures.wellformed PROPERTIES DEPENDS
-    "example.pp02;example.example2_wang;example.example3_wang_continuous;example.example4_robot;example.example5_offset_free;example.example6_quadruple_tank")
+    "example.pp02;example.example2_wang;example.example3_wang_continuous;example.example4_robot;example.example5_offset_free;example.example6_quadruple_tank;example.example7_wood_berry")
   # figures.animation: the same for the animations: each GIF exists, starts with GIF89a, is
   # animated and stays under 1.5 MB.
   string(REPLACE ";" "," _animation_list "${DMPC_ANIMATIONS}")

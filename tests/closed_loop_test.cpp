@@ -19,9 +19,12 @@
 #include <dmpc/tracking_mpc.hpp>
 
 #include "example_support.hpp"
+#include "test_helpers.hpp"
 #include "wang_plant.hpp"
 
 namespace {
+
+using dmpc_test::what_of;
 
 using Eigen::Index;
 using Eigen::MatrixXd;
@@ -304,15 +307,6 @@ TEST(ClosedLoopCsv, FileIsByteIdenticalToTheExamplesCsv) {
   EXPECT_GT(theirs.size(), 1000u);
   EXPECT_EQ(read(mine), theirs);
   EXPECT_THROW(dmpc::write_csv(log, dir + "/no/such/dir/x.csv"), std::runtime_error);
-}
-
-std::string what_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  return "no exception";
 }
 
 TEST(ClosedLoop, BadSizesThrowNamingTheArgument) {

@@ -2,6 +2,7 @@
 // Random-problem generators and small checks shared by dmpc's tests.
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
+#include <functional>
 #include <random>
 #include <stdexcept>
 #include <string>
@@ -61,6 +62,16 @@ std::string thrown_message(F&& f) {
     return e.what();
   }
   return "<no exception>";
+}
+
+/// The message of the std::invalid_argument that f throws, or "no exception".
+inline std::string what_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "no exception";
 }
 
 }  // namespace dmpc_test

@@ -17,6 +17,8 @@
 
 namespace {
 
+using dmpc_test::what_of;
+
 using Eigen::Index;
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
@@ -38,15 +40,6 @@ struct Plant {
     return C * (MatrixXd::Identity(n, n) - Phi).lu().solve(Gamma);
   }
 };
-
-std::string what_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  return "no exception";
-}
 
 // Point 4 of the design: random stable plants (n ≤ 6, m ≤ 3, p ≤ m), every plant matrix
 // perturbed by up to ±20 %, constant unmeasured input and output disturbances. With the default

@@ -14,6 +14,8 @@
 #include <dmpc/controller.hpp>
 #include <dmpc/transfer_function.hpp>
 
+#include "test_helpers.hpp"
+
 namespace {
 
 using TF = dmpc::TransferFunction<double>;
@@ -370,12 +372,7 @@ TEST(TransferFunction, StoresNormalisedCoefficients) {
 }
 
 void expect_throws_with(const std::function<void()>& f, const std::string& what) {
-  try {
-    f();
-    ADD_FAILURE() << "no exception; expected one saying: " << what;
-  } catch (const std::invalid_argument& e) {
-    EXPECT_THAT(e.what(), HasSubstr(what));
-  }
+  EXPECT_THAT(dmpc_test::what_of(f), HasSubstr(what));
 }
 
 TEST(TransferFunction, BadInputGetsAClearError) {

@@ -16,6 +16,7 @@
 #include "dmpc/constraints.hpp"
 #include "dmpc/detail/check.hpp"
 #include "dmpc/detail/linalg.hpp"
+#include "dmpc/detail/posed_qp.hpp"
 #include "dmpc/gains.hpp"
 #include "dmpc/model.hpp"
 #include "dmpc/prediction.hpp"
@@ -141,39 +142,6 @@ class Controller {
     Vector input_scale;               // m entries > 0, or empty: no scaling
     std::vector<Vector> group_scale;  // per limit declaration: its channels' scales, or empty
   };
-  // The scaling of the posed QP (Weights): [Ũ; ε] = diag(col)⁻¹ [U; ε], rows diag(row) A;
-  // both empty without scaling. Set at construction.
-  struct Scaling {
-    Vector col, row;
-    bool on() const { return col.size() > 0; }
-  };
-  static Scaling make_scaling(const Weights& w, const StackedConstraints<Scalar, N, M>& cons,
-                              Index m, Index Nu) {
-    Scaling sc;
-    if (w.input_scale.size() == 0) return sc;
-    const Index nU = cons.decision_size, ns = cons.slacks();
-    sc.col = Vector::Ones(nU + ns);
-    for (Index j = 0; j < Nu; ++j) sc.col.segment(j * m, m) = w.input_scale;
-    sc.row = Vector::Ones(cons.A.rows());
-    for (std::size_t i = 0; i < cons.rows.size(); ++i) {
-      const ConstraintRow& r = cons.rows[i];
-      const auto g = static_cast<std::size_t>(r.group);
-      if (r.kind == ConstraintKind::input || r.kind == ConstraintKind::input_rate)
-        sc.row(Index(i)) = Scalar(1) / w.input_scale(r.channel);
-      else if (r.kind != ConstraintKind::slack && r.group >= 0 && g < w.group_scale.size() &&
-               w.group_scale[g].size() > 0)
-        sc.row(Index(i)) = Scalar(1) / w.group_scale[g](r.channel);
-    }
-    return sc;
-  }
-  // The matrices as the solver sees them: S H S, D A S, A_eq S (copies without scaling).
-  static Matrix posed(const Matrix& A, const Vector& row, const Vector& col) {
-    Matrix S = A;
-    if (col.size() == 0) return S;
-    if (row.size() > 0) S = row.asDiagonal() * S;
-    S = S * col.asDiagonal();
-    return S;
-  }
   Controller(const Builder& constraints, const Matrix& Q, const Matrix& R,
              const SolverSettings& settings, Weights w)
       : model_(constraints.model()),
@@ -183,9 +151,11 @@ class Controller {
         R_(checked_weight(R, model_.inputs(), constraints.Nu(), "R", !w.semidefinite_R)),
         cost_(checked(condensed_cost(pred_, Q_, R_, model_.inputs()), w.hint)),
         cons_(constraints.build()),
-        scale_(make_scaling(w, cons_, constraints.model().inputs(), constraints.Nu())),
-        solver_(posed(qp_hessian(), scale_.col, scale_.col), posed(cons_.A, scale_.row, scale_.col),
-                posed(cons_.A_eq, Vector(), scale_.col), settings) {
+        scale_(detail::qp_scaling(w.input_scale, w.group_scale, cons_, constraints.model().inputs(),
+                                  constraints.Nu())),
+        solver_(detail::posed(qp_hessian(), scale_.col, scale_.col),
+                detail::posed(cons_.A, scale_.row, scale_.col),
+                detail::posed(cons_.A_eq, Vector(), scale_.col), settings) {
     const Index m = model_.inputs(), p = model_.outputs(), Np = pred_.Np;
     F_r_target_ = Matrix::Zero(cost_.F_r.rows(), p);
     for (Index i = 0; i < Np; ++i) F_r_target_ += cost_.F_r.middleCols(i * p, p);
@@ -637,7 +607,7 @@ class Controller {
   /// S H S with S = diag(s_u per step, 1 per slack) when the QP is posed in scaled inputs ũ = u /
   /// s_u (TrackingDesign::scale_factors, MATLAB's ScaleFactor); qp_hessian() itself otherwise.
   /// U, the limits and every other accessor stay in the model's units.
-  Matrix posed_hessian() const { return posed(qp_hessian(), scale_.col, scale_.col); }
+  Matrix posed_hessian() const { return detail::posed(qp_hessian(), scale_.col, scale_.col); }
   /// The QP Hessian: blkdiag(R + Z'QZ, diag(l2)) over [U; ε].
   Matrix qp_hessian() const {
     const Index nU = cons_.decision_size, ns = cons_.slacks();
@@ -827,7 +797,7 @@ class Controller {
   Matrix Q_, R_;  // the weights as given: per step (p x p, m x m) or stacked (checked_weight)
   CondensedCost<Scalar, N> cost_;
   StackedConstraints<Scalar, N, M> cons_;
-  Scaling scale_;  // the posed QP's scaling (empty: none)
+  detail::QpScaling<Scalar> scale_;  // the posed QP's scaling (empty: none)
   Solver solver_;
   Matrix F_r_target_;
   // Columns of F_x, B_x, B_u, B_eq_x after which all are zero (detail::used_cols): the step's

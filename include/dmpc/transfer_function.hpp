@@ -243,10 +243,7 @@ std::vector<DelayBlock<Scalar>> delay_blocks(const TransferMatrix<Scalar>& G,
     for (Index j = 0; j < m; ++j) {
       if (G(i, j).is_zero()) continue;
       const Scalar tau = residual(i, j);
-      auto same = [&](const DelayBlock<Scalar>& b) {
-        return std::abs(b.input_delay(0) - tau) <=
-               Scalar(64) * std::numeric_limits<Scalar>::epsilon() * std::max(Scalar(1), tau);
-      };
+      auto same = [&](const DelayBlock<Scalar>& b) { return same_delay(b.input_delay(0), tau); };
       auto it = std::find_if(blocks.begin(), blocks.end(), same);
       if (it == blocks.end()) {
         blocks.push_back(empty_block<Scalar>(p, m, tau));
@@ -326,9 +323,7 @@ StateSpace<Scalar> ss(const TransferMatrix<Scalar>& G,
   for (Index j = 0; j < m; ++j) in(j) = (T.col(j) - out).minCoeff();
   for (Index i = 0; i < p; ++i)
     for (Index j = 0; j < m; ++j)
-      detail::require(G(i, j).is_zero() || std::abs(T(i, j) - out(i) - in(j)) <=
-                                               Scalar(64) * std::numeric_limits<Scalar>::epsilon() *
-                                                   std::max(Scalar(1), T(i, j)),
+      detail::require(G(i, j).is_zero() || detail::same_delay(out(i) + in(j), T(i, j)),
                       detail::cat("ss: the delay of channel (", i, ",", j, ") is not its ",
                                   "input's plus its output's delay; c2d(G, h) absorbs such ",
                                   "input-output delays into shift states"));

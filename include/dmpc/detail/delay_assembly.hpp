@@ -31,14 +31,19 @@ struct DelayBlock {
   VectorX<Scalar> input_delay;  ///< m, in samples (fractional only for a continuous block)
 };
 
+/// Whether two delays are equal to rounding: |a − b| ≤ 64 ε max(1, |b|).
+template <typename Scalar>
+bool same_delay(Scalar a, Scalar b) {
+  return std::abs(a - b) <=
+         Scalar(64) * std::numeric_limits<Scalar>::epsilon() * std::max(Scalar(1), std::abs(b));
+}
+
 /// A delay in samples as whole + fraction (0 ≤ fraction < 1); within rounding of a whole
 /// number it is that number.
 template <typename Scalar>
 void split_delay(Scalar samples, Index& whole, Scalar& fraction) {
   const Scalar nearest = std::round(samples);
-  const Scalar tol =
-      Scalar(64) * std::numeric_limits<Scalar>::epsilon() * std::max(Scalar(1), samples);
-  if (std::abs(samples - nearest) <= tol) {
+  if (same_delay(nearest, samples)) {
     whole = static_cast<Index>(nearest);
     fraction = Scalar(0);
     return;
@@ -103,10 +108,10 @@ bool finite_gain(const MatrixX<Scalar>& A, const MatrixX<Scalar>& B, const Matri
   if (n == 0) return true;
   MatrixX<Scalar> M = -mp.A;
   if (discrete) M.diagonal().array() += Scalar(1);
+  // M⁻¹ B = V diag(1/s) U' B from the SVD that tells whether M is singular.
   const FullSvd<Scalar> f = full_svd<Scalar>(M);
   if (!(f.s(n - 1) > Scalar(n) * std::numeric_limits<Scalar>::epsilon() * f.s(0))) return false;
-  MatrixX<Scalar> X = mp.B;
-  if (!lu_solve<Scalar>(M, X)) return false;
+  const MatrixX<Scalar> X = f.V * (f.s.cwiseInverse().asDiagonal() * (f.U.transpose() * mp.B));
   G += mp.C * X;
   return all_finite(G);
 }

@@ -70,14 +70,9 @@ Result run(const std::string& name, bool disturbed, const std::string& out) {
 
   Result res;
   res.y150 = log.Y.col(k_check);
-  for (Eigen::Index k = 0; k < steps; ++k) {
-    if (k >= k_check)
-      res.worst_after =
-          std::max(res.worst_after, (log.Y.col(k) - log.R.col(k)).cwiseAbs().maxCoeff());
-    res.violation = std::max(res.violation, log.U.col(k).cwiseAbs().maxCoeff() - u_max);
-    if (log.status[std::size_t(k)] == dmpc::QpStatus::infeasible) ++res.infeasible;
-  }
-  res.violation = std::max(res.violation, 0.0);
+  res.worst_after = log.max_abs_error_after(k_check);
+  res.violation = std::max(log.U.cwiseAbs().maxCoeff() - u_max, 0.0);
+  res.infeasible = int(log.count(dmpc::QpStatus::infeasible));
   std::printf(
       "%s: y(150 min) = (%.6f, %.6f), max |y - r| over k >= 150 = %.3e, largest input-limit "
       "violation = %.3e, infeasible steps = %d\n",

@@ -680,7 +680,7 @@ class TrackingMpc {
     s += bytes_of(rz_) + bytes_of(ue_) + bytes_of(xhat_) + bytes_of(rhs_eq_) + bytes_of(f_ls_);
     s += bytes_of(Gz_) + bytes_of(Gr_) + bytes_of(pend_) + bytes_of(us_c_);
     s += bytes_of(Gc_) + bytes_of(Gp_) + bytes_of(Gq_) + bytes_of(s_) + bytes_of(ob_[0]);
-    s += bytes_of(ob_[1]) + bytes_of(gp1_);
+    s += bytes_of(ob_[1]) + bytes_of(gp1_) + bytes_of(W_);
     return s;
   }
 
